@@ -179,3 +179,81 @@ def test_distance_field_and_limb_chains(knight_skeleton):
     names = [[sk.bone_names[build_skin_model(sk).posing_bones[k]] for k in ch] for ch in chains]
     firsts = {n[0] for n in names}
     assert {"upperarm.l", "upperarm.r", "upperleg.l", "upperleg.r"} <= firsts, names
+
+
+def test_swapped_limbs_trade_partner_directions(knight_skeleton):
+    from gesture3d_addon.core.fitting.search import mirror_chain_pairs, swapped_limbs
+    sk, g = knight_skeleton
+    model = build_skin_model(sk)
+    pairs = mirror_chain_pairs(model, sk)
+    firsts = {(sk.bone_names[model.posing_bones[a[0]]], sk.bone_names[model.posing_bones[b[0]]])
+              for a, b in pairs}
+    assert {tuple(sorted(p)) for p in firsts} >= {("upperarm.l", "upperarm.r"), ("upperleg.l", "upperleg.r")}
+    pose = _random_pose(sk, np.random.default_rng(3), 0.4)
+    rest = sk.rest_tails - sk.rest_heads
+    swapped = swapped_limbs(model, sk, pose, pairs)
+    for ch_a, ch_b in pairs:
+        for ka, kb in zip(ch_a, ch_b):
+            a, b = model.posing_bones[ka], model.posing_bones[kb]
+            unit = lambda v: v / np.linalg.norm(v)  # noqa: E731
+            assert np.allclose(unit(swapped[a] @ rest[a]), unit(pose[b] @ rest[b]), atol=1e-9)
+            assert np.allclose(unit(swapped[b] @ rest[b]), unit(pose[a] @ rest[a]), atol=1e-9)
+    back = swapped_limbs(model, sk, swapped, pairs)
+    dirs = lambda D: np.einsum("bij,bj->bi", D, rest)  # noqa: E731
+    assert np.allclose(dirs(back)[sk.posing], dirs(pose)[sk.posing], atol=1e-9)
+
+
+def test_energy_checked_limb_search_never_leaves_the_true_pose_worse(knight_skeleton):
+    from gesture3d_addon.core.fitting.fit import _Problem, skin_model_for
+    from gesture3d_addon.core.fitting.search import DistanceField, search_limbs
+    sk, g = knight_skeleton
+    scale = 0.005
+    truth = _random_pose(sk, np.random.default_rng(5), 0.3)
+    t_true = np.zeros(3)
+    drawing = render_contour_drawing(sk, truth, t_true, scale)
+    opts = FitOptions()
+    problem = _Problem(sk, skin_model_for(sk), drawing, scale, opts)
+
+    def energy(d, t):
+        return problem.data_energy(problem.evaluate(d, t, visibility=True), 0.03)
+
+    field = DistanceField(drawing)
+    d, t = search_limbs(problem, truth, t_true, field, 24, 8, rolls_deg=(-30, 0, 30),
+                        energy=energy, beam=4)
+    assert energy(d, t) <= energy(truth, t_true) + 1e-12
+    # every step keeps the least-energy pose, the current one included: near the truth
+    j_true = joint_positions(sk, g, truth, t_true)
+    err = np.linalg.norm((joint_positions(sk, g, d, t) - j_true)[:, [0, 2]], axis=1) / scale
+    assert err.max() < 0.02 * drawing.diagonal()
+
+
+def test_fit_finds_a_raised_arm_from_the_bind_pose(knight_skeleton):
+    """Global search: the drawing has the right arm raised overhead; the fit starts from
+    the bind pose (arm out to the side) and must bring the hand onto it."""
+    sk, g = knight_skeleton
+    scale = 0.005
+    truth = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    raise_ = axis_angle_to_matrix(np.array([0.0, np.radians(100.0), 0.0]))
+    ua = sk.index("upperarm.r")
+    below = [b for b in range(sk.n_bones) if b == ua or ua in _ancestors(sk, b)]
+    truth[below] = raise_
+    from gesture3d_addon.core.kinematics import propagate_deltas
+    truth = propagate_deltas(sk, truth)
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    H = drawing.diagonal()
+    start = (np.tile(np.eye(3), (sk.n_bones, 1, 1)), np.zeros(3))
+    res = fit_pose_to_drawing(sk, g, drawing, scale, [start])
+    j_true = joint_positions(sk, g, truth, np.zeros(3))
+    err = np.linalg.norm((res.joints_3d - j_true)[:, [0, 2]], axis=1) / scale / H
+    hand = [j for j, n in enumerate(g.names) if n.startswith("hand.r") or n.startswith("wrist.r")]
+    assert err[hand].max() < 0.05, dict(zip(g.names, err.round(3)))
+    assert np.median(err) < 0.02
+
+
+def _ancestors(sk, b):
+    out = []
+    p = sk.parents[b]
+    while p >= 0:
+        out.append(p)
+        p = sk.parents[p]
+    return out

@@ -59,19 +59,26 @@ class FitOptions:
     prior_depth: float = 0.0            # per unit² change of a bone direction's depth (y) component
     iterations: int = 40                # LM iterations per start (full run)
     coarse_iterations: int = 15         # every start runs this many first ...
-    keep_starts: int = 1                # ... and the best few continue
+    keep_starts: int = 3                # ... and the best few continue
     max_step_rad: float = 0.5           # trust bound on one update's rotation per bone
     visibility: bool = True
     coarse_visibility: bool = False     # visibility in the coarse iterations too
     vis_pixels: int = 100               # z-buffer pixels across H
     vis_tol: float = 0.01               # depth tolerance, fraction of the character height
     min_rel_improvement: float = 1e-4
-    search: str = "replace"             # limb search before LM: 'replace' the start, 'add' it, 'none'
+    search: str = "both"                # limb search before LM: 'replace' the start, 'add' it, 'none',
+                                        # 'both' (the energy-checked and the plain search, 2 starts each)
     search_dirs: tuple = (48, 14)       # directions tried for a limb's first and second bone
     search_turn_cost: float = 0.5       # search score per radian a limb bone turns
     search_depth_cost: float = 0.0      # search score per unit change of a bone's depth slope
     search_rolls_deg: tuple = (-30, 0, 30)   # in-plane turns of the whole figure tried
     search_max_edges: int = 100000      # edges scored per part (a fixed random subset above; subsets hurt: PCK 0.49 -> 0.34)
+    search_visibility: bool = True      # limb contour hidden by the rest of the body is not scored
+    search_verify: int = 6              # the search's best proposals per step checked with the data energy (0: none)
+    search_sigma: float = 0.03          # Geman–McClure scale of that check
+    search_beam: int = 8                # first-bone directions searched further (0: all, jointly)
+    hop_rounds: int = 1                 # limb search + fit again from the best fit, kept when lower
+    hop_swaps: bool = True              # ... after trying left/right limb swaps
 
 
 @dataclass
@@ -378,6 +385,7 @@ class _Run:
         self.vis = False if problem.o.coarse_visibility is False else problem.o.visibility
         self.ev = problem.evaluate(self.d, self.t, need_jac=True, visibility=self.vis)
         self.iterations = 0
+        self.reverted = False
         self.done = self.ev is None
         self.e0 = self.eval_energy()
 
@@ -394,6 +402,16 @@ class _Run:
         if self.p.o.visibility and not self.vis:
             ev = self.p.evaluate(self.d, self.t, need_jac=False, visibility=True)
         return float(self.p.data_energy(ev, self.p.o.sigma_eval))
+
+    def settle(self):
+        """Return to the start when the fit ended above it (at ``sigma_eval``, with
+        visibility): annealing from a coarse σ can leave a start that was already right."""
+        if self.done and self.ev is None:
+            return
+        if self.e0 < self.eval_energy():
+            self.d, self.t = self.init[0].copy(), self.init[1].copy()
+            self.ev = self.p.evaluate(self.d, self.t, need_jac=True, visibility=self.vis)
+            self.reverted = True
 
     def iterate(self, n):
         p, o = self.p, self.p.o
@@ -473,14 +491,28 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     problem = _Problem(skeleton, model, drawing, scale, opts)
     t1 = time.perf_counter()
     starts = [(np.asarray(d, float), np.asarray(t, float)) for d, t in initial_poses]
+    from .search import DistanceField, least_energy, mirror_chain_pairs, search_limbs, swapped_limbs
+    field = energy = None
     if opts.search != "none":
-        from .search import DistanceField, search_limbs
         field = DistanceField(drawing)
-        searched = [search_limbs(problem, d, t, field, *opts.search_dirs,
+        if opts.search_verify > 0:
+            def energy(d, t):
+                ev = problem.evaluate(d, t, visibility=opts.visibility)
+                return float("inf") if ev is None else problem.data_energy(ev, opts.search_sigma)
+        def searched(verified):
+            return [search_limbs(problem, d, t, field, *opts.search_dirs,
                                  turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
-                                 rolls_deg=opts.search_rolls_deg, max_edges=opts.search_max_edges)
+                                 rolls_deg=opts.search_rolls_deg, max_edges=opts.search_max_edges,
+                                 visibility=opts.search_visibility and verified,
+                                 energy=energy if verified else None,
+                                 n_verify=max(opts.search_verify, 1), beam=opts.search_beam)
                     for d, t in starts]
-        starts = searched if opts.search == "replace" else starts + searched
+        if opts.search == "both":
+            # the energy-checked search and the plain one reach different basins; the fit
+            # keeps whichever ends lowest
+            starts = searched(True) + searched(False)
+        else:
+            starts = searched(True) if opts.search == "replace" else starts + searched(True)
     t_search = time.perf_counter()
     runs = [_Run(problem, d, t) for d, t in starts]
     for r in runs:
@@ -491,8 +523,38 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
         runs[i].set_visibility(opts.visibility)
         runs[i].iterate(opts.iterations - opts.coarse_iterations)
     t3 = time.perf_counter()
+    for r in runs:
+        r.settle()
     energies = [r.eval_energy() for r in runs]
     best = int(np.argmin(energies))
+    if opts.search != "none":
+        # basin hopping: the best fit has the torso in place; a limb the fit left on the
+        # wrong strokes is searched again from there, and the refit is kept when lower
+        pairs = mirror_chain_pairs(model, skeleton) if opts.hop_swaps else []
+        for _ in range(opts.hop_rounds):
+            br = runs[best]
+            d, t = br.d, br.t
+            if pairs and energy is not None:
+                swaps = [swapped_limbs(model, skeleton, d, [p]) for p in pairs]
+                if len(pairs) > 1:
+                    swaps.append(swapped_limbs(model, skeleton, d, pairs))
+                d, t = least_energy([(d, t)] + [(sw, t) for sw in swaps], energy)
+            d, t = search_limbs(problem, d, t, field, *opts.search_dirs,
+                                turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
+                                rolls_deg=(0.0,), max_edges=opts.search_max_edges,
+                                visibility=opts.search_visibility, energy=energy,
+                                n_verify=max(opts.search_verify, 1), beam=opts.search_beam)
+            hop = _Run(problem, d, t)
+            hop.set_visibility(opts.visibility)
+            hop.iterate(opts.iterations)
+            hop.settle()
+            e = hop.eval_energy()
+            if not e < energies[best] - 1e-9:
+                break
+            runs.append(hop)
+            energies.append(e)
+            best = len(runs) - 1
+    t_hop = time.perf_counter()
     br = runs[best]
     per_start = [{"start": i, "energy_initial": r.e0, "energy": energies[i],
                   "iterations": r.iterations, "continued": i in order[: max(1, opts.keep_starts)]}
@@ -500,5 +562,5 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     joints = joint_positions(skeleton, graph, br.d, br.t)
     t4 = time.perf_counter()
     timings = {"total": t4 - t0, "prepare": t1 - t0, "search": t_search - t1,
-               "coarse": t2 - t_search, "fine": t3 - t2}
+               "coarse": t2 - t_search, "fine": t3 - t2, "hop": t_hop - t3}
     return FitResult(br.d, br.t, joints, float(energies[best]), per_start, timings, best)

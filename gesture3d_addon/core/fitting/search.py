@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 from ..drawing import resample_drawing
 from ..kinematics import propagate_deltas
 from ..rotations import axis_angle_to_matrix
+from .visibility import OcclusionMap
 
 
 class DistanceField:
@@ -84,6 +85,7 @@ class _Part:
         from .mesh import _edge_keys
         vmask = np.isin(dominant, slots)
         tmask = vmask[model.triangles].all(axis=1)
+        self.tri_mask = tmask
         inc = model.incidence[:, np.flatnonzero(tmask)].tocsr()
         cnt_part = np.asarray(inc.sum(axis=1)).ravel()
         keep = (cnt_part > 0) & ~((cnt_part == 1) & (model.edge_count > 1))
@@ -106,11 +108,15 @@ class _Part:
         self.vslot = dominant[self.verts]
 
 
-def _part_scores(part, Y, scale, field, tau, alpha=0.5, coverage=None):
+def _part_scores(part, Y, scale, field, tau, alpha=0.5, coverage=None, occlusion=None):
     """Scores (lower is better) of candidate vertex sets ``Y (C, n, 3)`` of a part, in
     units of tau: along the contour (by 2D length), ``min(d/tau, 1) − alpha·(1 − min(d/tau, 1))``
     summed — unexplained contour costs, contour lying on strokes earns (so a limb turned
-    end-on, with a tiny contour, does not win)."""
+    end-on, with a tiny contour, does not win).
+
+    occlusion : ``(OcclusionMap of the rest of the body, depth tolerance)`` or None; a
+    candidate's contour behind the rest of the body is not drawn, so it neither costs nor
+    earns (an arm behind the torso is not pulled onto other strokes)."""
     tri = part.ltris
     a, b, c = Y[:, tri[:, 0]], Y[:, tri[:, 1]], Y[:, tri[:, 2]]
     u, w = b - a, c - a
@@ -126,6 +132,12 @@ def _part_scores(part, Y, scale, field, tau, alpha=0.5, coverage=None):
     mid = (ea + eb) / 2
     d = np.minimum(field(mid), tau) / tau
     wgt = ln * contour.T * (part.edge_scale / tau)
+    if occlusion is not None:
+        occ, tol = occlusion
+        dep = (Y[:, part.edges[:, 0], 1] + Y[:, part.edges[:, 1], 1]) / 2      # (C, E)
+        vis = occ.visible(mid.reshape(-1, 2), dep.reshape(-1), tol).reshape(dep.shape)
+        wgt = wgt * vis
+        contour = contour & vis.T
     tot = wgt.sum(axis=1)
     if coverage is None:
         return (wgt * (d - alpha * (1 - d))).sum(axis=1), tot
@@ -168,15 +180,44 @@ def limb_chains(model):
     return chains, children
 
 
+def least_energy(poses, energy):
+    """The ``(deltas, t)`` of ``poses`` with the least ``energy``."""
+    values = [energy(d, t) for d, t in poses]
+    return poses[int(np.argmin(values))]
+
+
+def _turn_chain(m, sk, deltas, k1, k2, g1, g2):
+    """Deltas with slot ``k1``'s subtree turned by ``g1 (3, 3)`` about its head and then
+    slot ``k2``'s subtree (if ``g2`` is given) by ``g2``."""
+    pb = m.posing_bones
+    new = deltas.copy()
+    for k in subtree_slots(m, k1):
+        new[pb[k]] = g1 @ deltas[pb[k]]
+    if g2 is not None:
+        for k in subtree_slots(m, k2):
+            new[pb[k]] = g2 @ new[pb[k]]
+    return propagate_deltas(sk, new)
+
+
 def subtree_slots(model, k):
     return np.flatnonzero(model.subtree[k] > 0)
 
 
 def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
                  two_sided=True, translate=True, turn_cost=0.5, passes=2, depth_cost=0.0,
-                 rolls_deg=(-90, -60, -30, 0, 30, 60, 90), max_edges=400):
+                 rolls_deg=(-90, -60, -30, 0, 30, 60, 90), max_edges=400, visibility=True,
+                 energy=None, n_verify=6, beam=0):
     """Improve the pose ``(deltas, t)`` limb by limb (see module doc). Returns new
-    ``(deltas, t)``."""
+    ``(deltas, t)``.
+
+    visibility : a limb candidate's contour hidden behind the rest of the body (at the
+        current pose) is left out of its score
+    energy : None, or a callable ``(deltas, t) -> float`` (the fit's data energy): the
+        search's ``n_verify`` best proposals per step are checked with it and the pose of
+        least energy is kept — the current one included, so a step never makes it worse
+    beam : 0 searches a limb's first two bones jointly (``n_dir1 × n_dir2`` candidates);
+        else the first bone alone, then both below its ``beam`` best directions
+    """
     from .mesh import skin, slot_transforms
 
     m, sk, s = problem.m, problem.sk, problem.s
@@ -214,25 +255,32 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         offs = np.linspace(-0.15, 0.15, 7) * H
         shifts = np.array([[du * s, 0.0, -dv * s] for du in offs for dv in offs])
         shift_cost = 2.0 * np.linalg.norm(shifts[:, [0, 2]], axis=1) / (s * tau)
-        best = (np.inf, 0.0, 0)
+        cands = []                                   # (score, roll, shift index)
         for roll in np.radians(np.asarray(rolls_deg, float)):
             G = axis_angle_to_matrix(np.array([0.0, roll, 0.0]))
             Yr = (Y - h0) @ G.T + h0
             sc, _ = _part_scores(torso_part, Yr[None] + shifts[:, None, :], s, field, tau,
                                  coverage=(q, q_w, qlo, cell, shape))
             sc = sc + shift_cost + turn_cost * abs(roll)
-            i = int(np.argmin(sc))
-            if sc[i] < best[0]:
-                best = (sc[i], roll, i)
-        _, roll, i = best
-        if roll != 0.0:
-            G = axis_angle_to_matrix(np.array([0.0, roll, 0.0]))
-            new = deltas.copy()
-            for k in range(m.n_slots):
-                new[m.posing_bones[k]] = G @ deltas[m.posing_bones[k]]
-            deltas = propagate_deltas(sk, new)
-            # the rotation is about the root head: FK keeps the root head where it is
-        t = t + shifts[i]
+            cands += [(float(sc[i]), roll, int(i)) for i in np.argsort(sc)[:n_verify]]
+        cands.sort(key=lambda c: c[0])
+
+        def torso_pose(roll, i):
+            d = deltas
+            if roll != 0.0:
+                G = axis_angle_to_matrix(np.array([0.0, roll, 0.0]))
+                new = deltas.copy()
+                for k in range(m.n_slots):
+                    new[m.posing_bones[k]] = G @ deltas[m.posing_bones[k]]
+                d = propagate_deltas(sk, new)
+                # the rotation is about the root head: FK keeps the root head where it is
+            return d, t + shifts[i]
+
+        proposals = [torso_pose(r, i) for _, r, i in cands[:n_verify]]
+        if energy is None:
+            deltas, t = proposals[0]
+        else:
+            deltas, t = least_energy([(deltas, t)] + proposals, energy)
         R, T, heads = slot_transforms(m, sk, deltas, t)
         posed = skin(m, R, T)
 
@@ -245,6 +293,12 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         if len(part.verts) == 0:
             continue
         cov = None
+        occ = None
+        if visibility:
+            rest_tris = m.triangles[~part.tri_mask]
+            p2 = np.column_stack([posed[:, 0] / s, -posed[:, 2] / s])
+            occ = (OcclusionMap(p2, posed[:, 1], rest_tris, H / problem.o.vis_pixels),
+                   problem.o.vis_tol * m.height)
         if two_sided:
             pts, _, va, vb, _, _ = contour_samples(m, posed, s, problem.step)
             in_part = np.zeros(len(m.vertices), dtype=bool)
@@ -273,6 +327,12 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         G1 = rotations_between(d1, cand1)                       # (C1, 3, 3)
         ang1 = np.arccos(np.clip(cand1 @ d1, -1, 1)) + depth_cost / max(turn_cost, 1e-9) * np.abs(cand1[:, 1] - d1[1])
         Z1 = np.matmul((Y - h1)[None], G1.transpose(0, 2, 1)) + h1  # (C1, n, 3)
+        if k2 is not None and 0 < beam < len(G1):
+            # first bone alone (the rest of the chain following rigidly), then the second
+            # bone only below the ``beam`` best first-bone directions (and the current one)
+            sc1, _ = _part_scores(part, Z1, s, field, tau, coverage=cov, occlusion=occ)
+            keep = np.unique(np.concatenate([[0], np.argsort(sc1 + turn_cost * ang1)[:beam]]))
+            G1, Z1, ang1 = G1[keep], Z1[keep], ang1[keep]
         if k2 is not None:
             in2 = np.isin(part.vslot, subtree_slots(m, k2))
             if len(ch) >= 3:
@@ -288,32 +348,61 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
             Z = np.repeat(Z1[:, None], C2, axis=1)                   # (C1, C2, n, 3)
             local = Z1[:, in2] - h2[:, None, :]                        # (C1, n2, 3)
             Z[:, :, in2] = np.matmul(local[:, None], G2s.transpose(0, 1, 3, 2)) + h2[:, None, None, :]
-            scores, _ = _part_scores(part, Z.reshape(C1 * C2, -1, 3), s, field, tau, coverage=cov)
+            scores, _ = _part_scores(part, Z.reshape(C1 * C2, -1, 3), s, field, tau, coverage=cov,
+                                     occlusion=occ)
             scores = scores.reshape(C1, C2)
             c2d = np.stack(cand2)                                      # (C1, C2, 3)
             ang2 = np.arccos(np.clip(np.einsum("abi,ai->ab", c2d, d2c), -1, 1))
             ang2 = ang2 + depth_cost / max(turn_cost, 1e-9) * np.abs(c2d[..., 1] - d2c[:, None, 1])
             scores = scores + turn_cost * (ang1[:, None] + ang2)
-            c1, c2 = np.unravel_index(np.argmin(scores), scores.shape)
-            if scores[c1, c2] >= scores[0, 0] - 1e-6:
-                continue
-            g1, g2, hh2 = G1[c1], G2s[c1, c2], h2[c1]
+            order = np.argsort(scores, axis=None)[:n_verify]
+            picks = [(G1[c1], G2s[c1, c2]) for c1, c2 in zip(*np.unravel_index(order, scores.shape))
+                     if scores[c1, c2] < scores[0, 0] - 1e-6]
         else:
-            sc, _ = _part_scores(part, Z1, s, field, tau, coverage=cov)
+            sc, _ = _part_scores(part, Z1, s, field, tau, coverage=cov, occlusion=occ)
             sc = sc + turn_cost * ang1
-            c1 = int(np.argmin(sc))
-            if sc[c1] >= sc[0] - 1e-6:
-                continue
-            g1, g2, hh2 = G1[c1], None, None
-        # apply to the deltas of the chain's bones (and everything below)
-        sub1 = subtree_slots(m, k1)
-        new = deltas.copy()
-        for k in sub1:
-            new[pb[k]] = g1 @ deltas[pb[k]]
-        if g2 is not None:
-            for k in subtree_slots(m, k2):
-                new[pb[k]] = g2 @ new[pb[k]]
-        deltas = propagate_deltas(sk, new)
+            picks = [(G1[c1], None) for c1 in np.argsort(sc)[:n_verify] if sc[c1] < sc[0] - 1e-6]
+        if not picks:
+            continue
+        proposals = [(_turn_chain(m, sk, deltas, k1, k2, g1, g2), t) for g1, g2 in picks]
+        if energy is None:
+            deltas = proposals[0][0]
+        else:
+            deltas, _ = least_energy([(deltas, t)] + proposals, energy)
         R, T, heads = slot_transforms(m, sk, deltas, t)
         posed = skin(m, R, T)
     return deltas, t
+
+
+def mirror_chain_pairs(model, skeleton):
+    """Pairs of limb chains ``(chain_a, chain_b)`` (lists of slots) whose first bones are
+    left/right partners (``skeleton.mirror``); slot ``chain_a[i]`` mirrors ``chain_b[i]``."""
+    chains, _ = limb_chains(model)
+    first = {int(model.posing_bones[ch[0]]): ch for ch in chains}
+    pairs = []
+    for b, ch in first.items():
+        partner = int(skeleton.mirror[b]) if skeleton.mirror is not None else -1
+        other = first.get(partner)
+        if other is not None and b < partner and len(other) == len(ch):
+            pairs.append((ch, other))
+    return pairs
+
+
+def swapped_limbs(model, skeleton, deltas, pairs):
+    """Deltas with every pair's chains trading their bone directions: each bone of chain a
+    turns (smallest rotation) to point where its partner in chain b points, and back.
+
+    Left/right swaps keep much of the silhouette (crossed legs, an arm seen through the
+    other's place): the fit's own energy decides between them (with visibility)."""
+    from ..rotations import rotation_between
+
+    pb = model.posing_bones
+    rest = skeleton.rest_tails - skeleton.rest_heads
+    new = np.array(deltas, float)
+    for ch_a, ch_b in pairs:
+        for ka, kb in zip(ch_a, ch_b):
+            a, b = pb[ka], pb[kb]
+            da, db = deltas[a] @ rest[a], deltas[b] @ rest[b]
+            new[a] = rotation_between(da, db) @ deltas[a]
+            new[b] = rotation_between(db, da) @ deltas[b]
+    return propagate_deltas(skeleton, new)
