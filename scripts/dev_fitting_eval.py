@@ -88,6 +88,7 @@ def main():
     ap.add_argument("--json", default="")
     ap.add_argument("--yaws", default="-60,-30,0,30,60")
     ap.add_argument("--every", type=int, default=1, help="take every n-th case")
+    ap.add_argument("--save", default="", help="pickle every fit (deltas, t, joints) to this folder")
     ap.add_argument("-v", action="store_true")
     a = ap.parse_args()
     opts = FitOptions(**eval(f"dict({a.opt})"))
@@ -127,6 +128,11 @@ def main():
         times.append(dt)
         m1 = bm.case_metrics(result_joints(sk, fr.deltas, fr.root_translation, s), c, parents, H)
         m1["time_s"] = dt
+        if a.save:
+            os.makedirs(a.save, exist_ok=True)
+            with open(os.path.join(a.save, name + ".pkl"), "wb") as fh:
+                pickle.dump({"deltas": fr.deltas, "t": fr.root_translation, "energy": fr.energy,
+                             "joints_3d": fr.joints_3d}, fh)
         m0["time_s"] = 0.0
         rows0.append(m0)
         rows1.append(m1)
@@ -136,7 +142,7 @@ def main():
         per_char[key][1].append(m1)
         print(f"{name:44s} pck {m0['pck05']:.2f}->{m1['pck05']:.2f} ang {m0['angle_mean']:5.1f}->{m1['angle_mean']:5.1f} "
               f"med {m0['angle_median']:5.1f}->{m1['angle_median']:5.1f} dep {m0['depth_agree']}/{m0['depth_count']}->{m1['depth_agree']} "
-              f"start {fr.best_start} E {fr.per_start[0]['energy_initial']:.3f}->{fr.energy:.3f} {dt:.2f}s", flush=True)
+              f"start {fr.best_start} pre {int(np.argmin([r['energy'] for r in fr.per_start[:2 * len(starts)]]))} E {fr.per_start[0]['energy_initial']:.3f}->{fr.energy:.3f} {dt:.2f}s", flush=True)
         if a.v:
             print("    fit angles", {k: round(v) for k, v in m1["angles"].items()})
             print("    init angles", {k: round(v) for k, v in m0["angles"].items()})

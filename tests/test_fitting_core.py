@@ -257,3 +257,38 @@ def _ancestors(sk, b):
         out.append(p)
         p = sk.parents[p]
     return out
+
+
+def test_fit_never_ends_above_its_start(knight_skeleton):
+    """Annealing from a coarse σ may drift from a start that is already right; the fit
+    then returns to the start (energy at sigma_eval, with visibility)."""
+    sk, g = knight_skeleton
+    scale = 0.005
+    truth = _random_pose(sk, np.random.default_rng(9), 0.35)
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    res = fit_pose_to_drawing(sk, g, drawing, scale, [(truth, np.zeros(3))],
+                              options={"search": "none", "sigma_start": 0.2, "keep_starts": 1})
+    assert res.energy <= res.per_start[0]["energy_initial"] + 1e-12
+    j_true = joint_positions(sk, g, truth, np.zeros(3))
+    err = np.linalg.norm((res.joints_3d - j_true)[:, [0, 2]], axis=1) / scale / drawing.diagonal()
+    assert err.max() < 0.02
+
+
+def test_depth_flipped_limb_mirrors_the_chain_through_the_picture_plane(knight_skeleton):
+    from gesture3d_addon.core.fitting.search import depth_flipped_limb, limb_chains
+    sk, g = knight_skeleton
+    model = build_skin_model(sk)
+    pose = _random_pose(sk, np.random.default_rng(4), 0.5)
+    chain = next(ch for ch in limb_chains(model)[0]
+                 if sk.bone_names[model.posing_bones[ch[0]]] == "upperarm.l")
+    flipped = depth_flipped_limb(model, sk, pose, chain)
+    rest = sk.rest_tails - sk.rest_heads
+    dirs = lambda D: np.einsum("bij,bj->bi", D, rest)  # noqa: E731
+    in_chain = np.zeros(sk.n_bones, bool)
+    in_chain[model.posing_bones[chain]] = True
+    assert np.allclose(dirs(flipped)[in_chain], dirs(pose)[in_chain] * [1, -1, 1], atol=1e-9)
+    others = sk.posing & ~in_chain
+    assert np.allclose(dirs(flipped)[others], dirs(pose)[others], atol=1e-12)
+    # the 2D picture of the joints hardly changes (child offsets off the bone axis may move)
+    j0, j1 = joint_positions(sk, g, pose), joint_positions(sk, g, flipped)
+    assert np.abs(j0[:, [0, 2]] - j1[:, [0, 2]]).max() < 0.01 * sk.height, np.abs(j0 - j1).max(axis=0)

@@ -79,6 +79,7 @@ class FitOptions:
     search_beam: int = 8                # first-bone directions searched further (0: all, jointly)
     hop_rounds: int = 1                 # limb search + fit again from the best fit, kept when lower
     hop_swaps: bool = True              # ... after trying left/right limb swaps
+    hop_depth_flips: bool = True        # ... and each limb mirrored through the picture plane
 
 
 @dataclass
@@ -491,7 +492,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     problem = _Problem(skeleton, model, drawing, scale, opts)
     t1 = time.perf_counter()
     starts = [(np.asarray(d, float), np.asarray(t, float)) for d, t in initial_poses]
-    from .search import DistanceField, least_energy, mirror_chain_pairs, search_limbs, swapped_limbs
+    from .search import (DistanceField, depth_flipped_limb, least_energy, limb_chains,
+                         mirror_chain_pairs, search_limbs, swapped_limbs)
     field = energy = None
     if opts.search != "none":
         field = DistanceField(drawing)
@@ -539,6 +541,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
                 if len(pairs) > 1:
                     swaps.append(swapped_limbs(model, skeleton, d, pairs))
                 d, t = least_energy([(d, t)] + [(sw, t) for sw in swaps], energy)
+            if opts.hop_depth_flips and energy is not None:
+                for ch in limb_chains(model)[0]:
+                    d, t = least_energy([(d, t), (depth_flipped_limb(model, skeleton, d, ch), t)], energy)
             d, t = search_limbs(problem, d, t, field, *opts.search_dirs,
                                 turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
                                 rolls_deg=(0.0,), max_edges=opts.search_max_edges,

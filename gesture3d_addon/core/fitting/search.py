@@ -406,3 +406,24 @@ def swapped_limbs(model, skeleton, deltas, pairs):
             new[a] = rotation_between(da, db) @ deltas[a]
             new[b] = rotation_between(db, da) @ deltas[b]
     return propagate_deltas(skeleton, new)
+
+
+def depth_flipped_limb(model, skeleton, deltas, chain):
+    """Deltas with one limb chain mirrored through the picture plane: every bone of the
+    chain turns (smallest rotation) from direction ``(x, y, z)`` to ``(x, −y, z)``.
+
+    An orthographic silhouette hardly tells whether a limb points toward the viewer or
+    away; what the limb hides (or what hides it) does, so the fit's energy with visibility
+    decides between the two."""
+    from ..rotations import rotation_between
+
+    pb = model.posing_bones
+    rest = skeleton.rest_tails - skeleton.rest_heads
+    new = np.array(deltas, float)
+    flip = np.array([1.0, -1.0, 1.0])
+    for k in chain:
+        b = pb[k]
+        u = deltas[b] @ rest[b]
+        if abs(u[1]) > 1e-6 * np.linalg.norm(u):
+            new[b] = rotation_between(u, u * flip) @ deltas[b]
+    return propagate_deltas(skeleton, new)
