@@ -74,7 +74,7 @@ class FitOptions:
     search_rolls_deg: tuple = (-30, 0, 30)   # in-plane turns of the whole figure tried
     search_max_edges: int = 100000      # edges scored per part (a fixed random subset above; subsets hurt: PCK 0.49 -> 0.34)
     search_visibility: bool = True      # limb contour hidden by the rest of the body is not scored
-    search_verify: int = 6              # the search's best proposals per step checked with the data energy (0: none)
+    search_verify: int = 4              # the search's best proposals per step checked with the data energy (0: none)
     search_sigma: float = 0.03          # Geman–McClure scale of that check
     search_beam: int = 8                # first-bone directions searched further (0: all, jointly)
     hop_rounds: int = 1                 # limb search + fit again from the best fit, kept when lower
@@ -476,8 +476,12 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     initial_poses : list of ``(deltas (B, 3, 3), root_translation (3,))`` starts
     options : :class:`FitOptions`, a dict of its fields, or None
 
-    Every start runs ``coarse_iterations`` LM iterations; the ``keep_starts`` best (by the
-    data energy at ``sigma_eval``) continue to ``iterations``; the lowest final energy wins.
+    Every start is first moved by the limb search (``search``: 'both' gives two starts, the
+    energy-checked and the plain search); every start runs ``coarse_iterations`` LM
+    iterations; the ``keep_starts`` best (by the data energy at ``sigma_eval``) continue to
+    ``iterations``; a run that ends above its start returns to it. Then ``hop_rounds``
+    basin hops from the best: swaps and depth flips checked with the energy, the limb
+    search, a full refit, kept while it lowers the energy. The lowest energy wins.
     """
     t0 = time.perf_counter()
     if options is None:

@@ -7,8 +7,17 @@ each *limb chain* (a run of posing bones below a branching bone, e.g. upper arm 
 the second's over a coarser one, the rest of the chain following rigidly. A candidate is
 scored by how close its own occluding contour (from the limb's triangles only, at the
 current pose's skinning) lies to the drawing: the mean truncated distance-transform value
-along the contour. The torso (the bones above the limbs) is placed first by a 2D
-translation search with the same score.
+along the contour (contour hidden behind the rest of the body is not scored). The torso
+(the bones above the limbs) is placed first by a 2D translation and roll search with the
+same score.
+
+The distance-field score only proposes: with an ``energy`` (the fit's own data energy,
+two-sided, with visibility) the best few proposals of every step are checked and the pose
+of least energy is kept, the current one included. On the benchmark the unchecked score
+moved even the true pose of the Mage (hat and cape) away; the checked search keeps it.
+Besides directions, two discrete moves the silhouette hardly tells apart are offered to
+the energy: left/right limb swaps (:func:`swapped_limbs`) and a limb mirrored through the
+picture plane (:func:`depth_flipped_limb`).
 """
 from __future__ import annotations
 
@@ -40,13 +49,15 @@ class DistanceField:
         occ[ij[ok, 1], ij[ok, 0]] = False
         self.dt = distance_transform_edt(occ) * self.pixel
         self.far = float(self.dt.max())
+        padded = np.full((self.h + 2, self.w + 2), self.far)
+        padded[1:-1, 1:-1] = self.dt
+        self._padded = padded.ravel()
 
     def __call__(self, p2: np.ndarray) -> np.ndarray:
-        ij = np.floor((p2 - self.lo) / self.pixel).astype(np.int64)
-        inside = (ij[..., 0] >= 0) & (ij[..., 0] < self.w) & (ij[..., 1] >= 0) & (ij[..., 1] < self.h)
-        out = np.full(p2.shape[:-1], self.far)
-        out[inside] = self.dt[ij[inside][:, 1], ij[inside][:, 0]]
-        return out
+        # pixel index + 1 into a raster padded by a ring of ``far``: points outside read it
+        x = np.clip((p2[..., 0] - self.lo[0]) * (1.0 / self.pixel) + 1.0, 0, self.w + 1).astype(np.int64)
+        y = np.clip((p2[..., 1] - self.lo[1]) * (1.0 / self.pixel) + 1.0, 0, self.h + 1).astype(np.int64)
+        return self._padded[y * (self.w + 2) + x]
 
 
 def fibonacci_sphere(n: int) -> np.ndarray:

@@ -14,6 +14,8 @@ import numpy as np
 from scipy.ndimage import maximum_filter
 
 _GRIDS: dict = {}
+#: Grid intervals per pixel along a triangle's longest side when splatting it.
+OVERSAMPLING = 1.5
 
 
 def _bary_grid(n: int) -> np.ndarray:
@@ -40,7 +42,7 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
     tp = p2[triangles]                                   # (T, 3, 2)
     td = depth[triangles]                                # (T, 3)
     ext = np.max(np.linalg.norm(tp - tp[:, [1, 2, 0]], axis=2), axis=1) / pixel
-    nsub = np.clip(np.ceil(ext * 1.5).astype(np.int64), 1, 64)
+    nsub = np.clip(np.ceil(ext * OVERSAMPLING).astype(np.int64), 1, 64)
     for n in np.unique(nsub):
         sel = nsub == n
         g = _bary_grid(int(n))                           # (K, 3)
