@@ -20,6 +20,14 @@ with other jobs):
     --starts pipeline+bind --yaws=0        initial = pipeline (matcher of ~22:30, cached)
       clean          PCK@0.05 0.12 -> 0.50  angle mean 82.8 -> 54.7  median 80.4 -> 45.1
       perturbed      PCK@0.05 0.08 -> 0.41  angle mean 81.1 -> 59.5  median 77.4 -> 49.7
+Measured 2026-12-13 (FitOptions of the commit "basin hop also tries each limb mirrored",
+search_verify=6 — now 4 —, --starts pipeline+alts+bind --yaws=-40,0,40, i.e. the
+pipeline's own starts; two runs side by side on 2 cores):
+
+    clean (31)                 PCK@0.05 0.786  angle mean 32.7 median 16.1  depth 0.780  success 0.16
+    perturbed (every 2nd, 31)  PCK@0.05 0.801  angle mean 36.9 median 24.2  depth 0.738  success 0.10
+    (before the energy-checked search: clean PCK 0.693, median 24.7, depth 0.747, success 0.13)
+    --starts truth --filter mage --pert clean: PCK 1.00 kept (the unchecked search: 0.25)
 """
 import argparse
 import json
