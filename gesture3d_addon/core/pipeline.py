@@ -27,14 +27,15 @@ from .skeleton import JointGraph, Skeleton, build_joint_graph
 #: Methods the pipeline knows. ``gesture3d`` is the paper's method (§5–7: the 2D matcher,
 #: then the 3D depth solve); ``gesture3d_fit`` adds a last stage beyond the paper, fitting
 #: the skinned mesh's visible contours to the drawing (core/fitting) from the matcher's
-#: solutions and a few turned bind poses — slower, more accurate (BENCHMARKS.md); ``bind``
+#: best solution and a few turned bind poses — slower, more accurate (BENCHMARKS.md); ``bind``
 #: is the named baseline: the bind pose scaled and placed on the drawing's bounding box.
 METHODS = ("gesture3d_fit", "gesture3d", "bind")
 DEFAULT_METHOD = "gesture3d_fit"
 #: Root yaws (degrees) of the bind poses that also start the mesh fit.
 FIT_BIND_YAWS_DEG = (-40.0, 0.0, 40.0)
-#: Matcher alternatives lifted to 3D to start the mesh fit.
-FIT_ALTERNATIVES = 2
+#: Matcher alternatives lifted to 3D to start the mesh fit (0: the best embedding only; on
+#: the benchmark more bind yaws and basin hops paid better than the alternatives).
+FIT_ALTERNATIVES = 0
 #: A given scale may differ from the drawing/character size ratio by at most this factor.
 MAX_SCALE_MISMATCH = 5.0
 

@@ -77,7 +77,7 @@ class FitOptions:
     search_verify: int = 4              # the search's best proposals per step checked with the data energy (0: none)
     search_sigma: float = 0.03          # Geman–McClure scale of that check
     search_beam: int = 8                # first-bone directions searched further (0: all, jointly)
-    hop_rounds: int = 1                 # limb search + fit again from the best fit, kept when lower
+    hop_rounds: int = 2                 # limb search + fit again from the best fit, kept when lower
     hop_swaps: bool = True              # ... after trying left/right limb swaps
     hop_depth_flips: bool = True        # ... and each limb mirrored through the picture plane
 
