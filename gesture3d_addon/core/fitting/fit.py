@@ -86,7 +86,8 @@ class FitOptions:
 class FitResult:
     """deltas (B, 3, 3), root_translation (3,) (offset-0 drawing frame), joints_3d (J, 3),
     energy (data energy at ``sigma_eval`` of the chosen fit), per_start (list of dicts:
-    start index, initial and final energy, iterations), timings (seconds), best_start."""
+    start index, initial and final energy, iterations, whether it returned to its start,
+    whether it is a basin hop), timings (seconds), best_start."""
 
     deltas: np.ndarray
     root_translation: np.ndarray
@@ -566,7 +567,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     t_hop = time.perf_counter()
     br = runs[best]
     per_start = [{"start": i, "energy_initial": r.e0, "energy": energies[i],
-                  "iterations": r.iterations, "continued": i in order[: max(1, opts.keep_starts)]}
+                  "iterations": r.iterations, "continued": i in order[: max(1, opts.keep_starts)],
+                  "reverted": r.reverted, "hop": i >= len(starts)}
                  for i, r in enumerate(runs)]
     joints = joint_positions(skeleton, graph, br.d, br.t)
     t4 = time.perf_counter()
