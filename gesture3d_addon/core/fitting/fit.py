@@ -506,14 +506,16 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
             def energy(d, t):
                 ev = problem.evaluate(d, t, visibility=opts.visibility)
                 return float("inf") if ev is None else problem.data_energy(ev, opts.search_sigma)
+
+        def search(d, t, verified=True, rolls_deg=opts.search_rolls_deg):
+            return search_limbs(problem, d, t, field, *opts.search_dirs,
+                                turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
+                                rolls_deg=rolls_deg, max_edges=opts.search_max_edges,
+                                visibility=opts.search_visibility and verified,
+                                energy=energy if verified else None,
+                                n_verify=max(opts.search_verify, 1), beam=opts.search_beam)
         def searched(verified):
-            return [search_limbs(problem, d, t, field, *opts.search_dirs,
-                                 turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
-                                 rolls_deg=opts.search_rolls_deg, max_edges=opts.search_max_edges,
-                                 visibility=opts.search_visibility and verified,
-                                 energy=energy if verified else None,
-                                 n_verify=max(opts.search_verify, 1), beam=opts.search_beam)
-                    for d, t in starts]
+            return [search(d, t, verified) for d, t in starts]
         if opts.search == "both":
             # the energy-checked search and the plain one reach different basins; the fit
             # keeps whichever ends lowest
@@ -538,22 +540,21 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
         # basin hopping: the best fit has the torso in place; a limb the fit left on the
         # wrong strokes is searched again from there, and the refit is kept when lower
         pairs = mirror_chain_pairs(model, skeleton) if opts.hop_swaps else []
+        chains = limb_chains(model)[0]
         for _ in range(opts.hop_rounds):
             br = runs[best]
             d, t = br.d, br.t
+            e_cur = None
             if pairs and energy is not None:
                 swaps = [swapped_limbs(model, skeleton, d, [p]) for p in pairs]
                 if len(pairs) > 1:
                     swaps.append(swapped_limbs(model, skeleton, d, pairs))
-                d, t = least_energy([(d, t)] + [(sw, t) for sw in swaps], energy)
+                (d, t), e_cur = least_energy([(d, t)] + [(sw, t) for sw in swaps], energy)
             if opts.hop_depth_flips and energy is not None:
-                for ch in limb_chains(model)[0]:
-                    d, t = least_energy([(d, t), (depth_flipped_limb(model, skeleton, d, ch), t)], energy)
-            d, t = search_limbs(problem, d, t, field, *opts.search_dirs,
-                                turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
-                                rolls_deg=(0.0,), max_edges=opts.search_max_edges,
-                                visibility=opts.search_visibility, energy=energy,
-                                n_verify=max(opts.search_verify, 1), beam=opts.search_beam)
+                for ch in chains:
+                    (d, t), e_cur = least_energy(
+                        [(d, t), (depth_flipped_limb(model, skeleton, d, ch), t)], energy, e_cur)
+            d, t = search(d, t, rolls_deg=(0.0,))
             hop = _Run(problem, d, t)
             hop.set_visibility(opts.visibility)
             hop.iterate(opts.iterations)

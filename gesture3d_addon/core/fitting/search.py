@@ -191,10 +191,13 @@ def limb_chains(model):
     return chains, children
 
 
-def least_energy(poses, energy):
-    """The ``(deltas, t)`` of ``poses`` with the least ``energy``."""
-    values = [energy(d, t) for d, t in poses]
-    return poses[int(np.argmin(values))]
+def least_energy(poses, energy, known=None):
+    """``((deltas, t), value)``: the pose of ``poses`` with the least ``energy``, and that
+    energy. ``known``: the energy of ``poses[0]`` when already computed (not recomputed)."""
+    values = [known if i == 0 and known is not None else energy(d, t)
+              for i, (d, t) in enumerate(poses)]
+    i = int(np.argmin(values))
+    return poses[i], values[i]
 
 
 def _turn_chain(m, sk, deltas, k1, k2, g1, g2):
@@ -250,6 +253,7 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
     chains, parts, torso_part = problem._search_cache
     deltas = np.array(deltas, float)
     t = np.array(t, float)
+    e_cur = None                     # energy of the current pose, once computed
 
     # Torso placement: 2D translation grid, two-sided score against all drawing samples.
     q = problem.q
@@ -287,11 +291,11 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
                 # the rotation is about the root head: FK keeps the root head where it is
             return d, t + shifts[i]
 
-        proposals = [torso_pose(r, i) for _, r, i in cands[:n_verify]]
         if energy is None:
-            deltas, t = proposals[0]
+            deltas, t = torso_pose(*cands[0][1:])
         else:
-            deltas, t = least_energy([(deltas, t)] + proposals, energy)
+            proposals = [torso_pose(r, i) for _, r, i in cands[:n_verify]]
+            (deltas, t), e_cur = least_energy([(deltas, t)] + proposals, energy, e_cur)
         R, T, heads = slot_transforms(m, sk, deltas, t)
         posed = skin(m, R, T)
 
@@ -375,11 +379,11 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
             picks = [(G1[c1], None) for c1 in np.argsort(sc)[:n_verify] if sc[c1] < sc[0] - 1e-6]
         if not picks:
             continue
-        proposals = [(_turn_chain(m, sk, deltas, k1, k2, g1, g2), t) for g1, g2 in picks]
         if energy is None:
-            deltas = proposals[0][0]
+            deltas = _turn_chain(m, sk, deltas, k1, k2, *picks[0])
         else:
-            deltas, _ = least_energy([(deltas, t)] + proposals, energy)
+            proposals = [(_turn_chain(m, sk, deltas, k1, k2, g1, g2), t) for g1, g2 in picks]
+            (deltas, _), e_cur = least_energy([(deltas, t)] + proposals, energy, e_cur)
         R, T, heads = slot_transforms(m, sk, deltas, t)
         posed = skin(m, R, T)
     return deltas, t
