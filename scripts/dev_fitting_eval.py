@@ -79,6 +79,9 @@ def truth_start(sk, c):
     from dev_depth_bench import truth_deltas
     from gesture3d_addon.core.kinematics import forward_kinematics
     D, H = truth_deltas(sk, c["joints"])
+    # bones above the posing root follow it in the fit (their own clip motion, e.g. the
+    # Fox's animated root, only moves the posing root: the placement below absorbs it)
+    D = propagate_deltas(sk, D)
     root = int(np.flatnonzero(sk.posing)[0])
     heads, _ = forward_kinematics(sk, D, np.zeros(3))
     s = c["scale"]
