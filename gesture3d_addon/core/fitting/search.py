@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.ndimage import distance_transform_edt, maximum_filter
+from scipy.ndimage import distance_transform_edt
 from scipy.spatial import cKDTree
 
 from ..drawing import resample_drawing
@@ -123,51 +123,58 @@ def _part_scores(part, Y, scale, field, tau, alpha=0.5, coverage=None, occlusion
     """Scores (lower is better) of candidate vertex sets ``Y (C, n, 3)`` of a part, in
     units of tau: along the contour (by 2D length), ``min(d/tau, 1) − alpha·(1 − min(d/tau, 1))``
     summed — unexplained contour costs, contour lying on strokes earns (so a limb turned
-    end-on, with a tiny contour, does not win).
+    end-on, with a tiny contour, does not win). Returns ``(scores (C,), contour length
+    (C,))``, both in units of tau.
 
     occlusion : ``(OcclusionMap of the rest of the body, depth tolerance)`` or None; a
     candidate's contour behind the rest of the body is not drawn, so it neither costs nor
-    earns (an arm behind the torso is not pulled onto other strokes)."""
+    earns (an arm behind the torso is not pulled onto other strokes).
+
+    Only the contour edges of each candidate (a small share of the part's edges) are
+    measured: they are gathered as (candidate, edge) pairs."""
+    C = len(Y)
     tri = part.ltris
-    a, b, c = Y[:, tri[:, 0]], Y[:, tri[:, 1]], Y[:, tri[:, 2]]
-    u, w = b - a, c - a
-    ny = u[..., 2] * w[..., 0] - u[..., 0] * w[..., 2]          # (C, T)
-    front = (ny < 0).astype(float).T
-    back = (ny > 0).astype(float).T
-    nf = np.asarray(part.inc @ front)
-    nb = np.asarray(part.inc @ back)
+    x, z = np.ascontiguousarray(Y[..., 0]), np.ascontiguousarray(Y[..., 2])   # (C, n)
+    xa, xb, xc = x[:, tri[:, 0]], x[:, tri[:, 1]], x[:, tri[:, 2]]
+    za, zb, zc = z[:, tri[:, 0]], z[:, tri[:, 1]], z[:, tri[:, 2]]
+    ny = (zb - za) * (xc - xa) - (xb - xa) * (zc - za)          # (C, T) view-axis normal
+    nf = part.inc @ (ny < 0).T.astype(float)                    # (E, C) front faces per edge
+    nb = part.inc @ (ny > 0).T.astype(float)
     contour = ((nf > 0) & (nb > 0)) | part.boundary[:, None]   # (E, C)
-    p2 = np.stack([Y[..., 0] / scale, -Y[..., 2] / scale], axis=-1)   # (C, n, 2)
-    ea, eb = p2[:, part.edges[:, 0]], p2[:, part.edges[:, 1]]          # (C, E, 2)
-    ln = np.linalg.norm(eb - ea, axis=2)
+    ce, cc = np.nonzero(contour)                                # (K,) edge, candidate
+    e0, e1 = part.edges[ce, 0], part.edges[ce, 1]
+    ya, yb = Y[cc, e0], Y[cc, e1]                               # (K, 3)
+    ea = np.column_stack([ya[:, 0], -ya[:, 2]]) / scale
+    eb = np.column_stack([yb[:, 0], -yb[:, 2]]) / scale
+    ln = np.linalg.norm(eb - ea, axis=1)
     mid = (ea + eb) / 2
     d = np.minimum(field(mid), tau) / tau
-    wgt = ln * contour.T * (part.edge_scale / tau)
+    wgt = ln * (part.edge_scale / tau)
+    drawn = np.ones(len(ce), dtype=bool)
     if occlusion is not None:
         occ, tol = occlusion
-        dep = (Y[:, part.edges[:, 0], 1] + Y[:, part.edges[:, 1], 1]) / 2      # (C, E)
-        vis = occ.visible(mid.reshape(-1, 2), dep.reshape(-1), tol).reshape(dep.shape)
-        wgt = wgt * vis
-        contour = contour & vis.T
-    tot = wgt.sum(axis=1)
+        drawn = occ.visible(mid, (ya[:, 1] + yb[:, 1]) / 2, tol)
+        wgt = wgt * drawn
+    tot = np.bincount(cc, wgt, C)
     if coverage is None:
-        return (wgt * (d - alpha * (1 - d))).sum(axis=1), tot
+        return np.bincount(cc, wgt * (d - alpha * (1 - d)), C), tot
     # two-sided: model contour off the strokes costs; drawing samples that no other part
     # explains cost unless this candidate's contour passes within tau
     q, q_w, lo, cell, shape = coverage
-    C = len(Y)
     grid = np.zeros((C, shape[0], shape[1]), dtype=bool)
     ij = np.floor((mid - lo) / cell).astype(np.int64)
-    ok = contour.T & (ij[..., 0] >= 0) & (ij[..., 0] < shape[1]) & (ij[..., 1] >= 0) & (ij[..., 1] < shape[0])
-    cc = np.broadcast_to(np.arange(C)[:, None], ok.shape)
-    grid[cc[ok], ij[..., 1][ok], ij[..., 0][ok]] = True
-    grid = maximum_filter(grid, size=(1, 3, 3))
+    ok = drawn & (ij[:, 0] >= 0) & (ij[:, 0] < shape[1]) & (ij[:, 1] >= 0) & (ij[:, 1] < shape[0])
+    grid[cc[ok], ij[ok, 1], ij[ok, 0]] = True
+    grid[:, 1:] |= grid[:, :-1].copy()          # 3×3 dilation (separable)
+    grid[:, :-1] |= grid[:, 1:].copy()
+    grid[:, :, 1:] |= grid[:, :, :-1].copy()
+    grid[:, :, :-1] |= grid[:, :, 1:].copy()
     qij = np.floor((q - lo) / cell).astype(np.int64)
     qok = (qij[:, 0] >= 0) & (qij[:, 0] < shape[1]) & (qij[:, 1] >= 0) & (qij[:, 1] < shape[0])
     covered = np.zeros((C, len(q)), dtype=bool)
     covered[:, qok] = grid[:, qij[qok, 1], qij[qok, 0]]
     miss = ((~covered) * q_w[None]).sum(axis=1)
-    return (wgt * d).sum(axis=1) + miss, tot
+    return np.bincount(cc, wgt * d, C) + miss, tot
 
 
 def limb_chains(model):

@@ -1,8 +1,7 @@
 """A coarse z-buffer for the visibility of contour samples (orthographic view along +Y).
 
-The posed triangles are splatted as barycentric point grids (dense enough to leave no hole
-at the raster's resolution) into a depth raster over the drawing plane; the raster keeps
-the nearest depth (smallest y) per pixel. A contour sample counts as hidden when every
+The posed triangles are rasterised at pixel centres into a depth raster over the drawing
+plane; the raster keeps the nearest depth (smallest y) per pixel. A contour sample counts as hidden when every
 pixel of its 3×3 neighbourhood holds a surface nearer than the sample by more than a
 tolerance: the maximum over the neighbourhood keeps a limb's own silhouette visible
 (pixels just outside the limb see past it), while a contour behind an occluding part is
@@ -13,44 +12,69 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import maximum_filter
 
-_GRIDS: dict = {}
-#: Grid intervals per pixel along a triangle's longest side when splatting it.
-OVERSAMPLING = 1.5
-
-
-def _bary_grid(n: int) -> np.ndarray:
-    """(K, 3) barycentric coordinates of the points of a triangle grid with n intervals."""
-    g = _GRIDS.get(n)
-    if g is None:
-        i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
-        m = (i + j) <= n
-        i, j = i[m], j[m]
-        g = np.column_stack([n - i - j, i, j]).astype(float) / n
-        _GRIDS[n] = g
-    return g
-
 
 def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: np.ndarray,
                  pixel: float, shape: tuple):
     """Nearest depth per pixel, ``(H, W) float`` (``inf`` where nothing is drawn).
+
+    Pixel (i, j) (row i, column j) holds the least depth of the triangles that cover its
+    centre ``lo + pixel · (j + ½, i + ½)``; depth is interpolated linearly over each
+    triangle. Triangles are tested against the pixel centres of their bounding boxes,
+    batched by box size.
 
     p2 : (V, 2) projected vertices (drawing units); depth : (V,) view y
     lo : (2,) lower corner of the raster; pixel : pixel size (drawing units)
     """
     h, w = shape
     zb = np.full(h * w, np.inf)
-    tp = p2[triangles]                                   # (T, 3, 2)
-    td = depth[triangles]                                # (T, 3)
-    ext = np.max(np.linalg.norm(tp - tp[:, [1, 2, 0]], axis=2), axis=1) / pixel
-    nsub = np.clip(np.ceil(ext * OVERSAMPLING).astype(np.int64), 1, 64)
-    for n in np.unique(nsub):
-        sel = nsub == n
-        g = _bary_grid(int(n))                           # (K, 3)
-        pts = np.tensordot(tp[sel], g, axes=([1], [1])).transpose(0, 2, 1).reshape(-1, 2)
-        dep = (td[sel] @ g.T).reshape(-1)
-        ij = np.floor((pts - lo) / pixel).astype(np.int64)
-        ok = (ij[:, 0] >= 0) & (ij[:, 0] < w) & (ij[:, 1] >= 0) & (ij[:, 1] < h)
-        np.minimum.at(zb, ij[ok, 1] * w + ij[ok, 0], dep[ok])
+    q = (np.asarray(p2, float) - lo) / pixel - 0.5          # pixel centres at integers
+    tp = q[triangles]                                        # (T, 3, 2)
+    td = np.asarray(depth, float)[triangles]                 # (T, 3)
+    e1 = tp[:, 1] - tp[:, 0]
+    e2 = tp[:, 2] - tp[:, 0]
+    den = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    a, b, c = tp[:, 0], tp[:, 1], tp[:, 2]
+    first = np.ceil(np.minimum(np.minimum(a, b), c) - 1e-9).astype(np.int64)   # (T, 2) box's first centre
+    last = np.floor(np.maximum(np.maximum(a, b), c) + 1e-9).astype(np.int64)
+    first = np.maximum(first, 0)
+    last = np.minimum(last, [w - 1, h - 1])
+    size = last - first + 1
+    ok = (size[:, 0] > 0) & (size[:, 1] > 0) & (np.abs(den) > 1e-12)
+    if not ok.any():
+        return zb.reshape(h, w)
+    tri = np.flatnonzero(ok)
+    # barycentric coordinates β, γ and the depth as affine functions of the pixel centre
+    # (x, y), relative to the box's first centre: f = f0 + fx·dx + fy·dy
+    inv = 1.0 / den[tri]
+    a = tp[tri, 0]
+    e1, e2 = e1[tri], e2[tri]
+    r0 = first[tri] - a                                      # (n, 2)
+    bx, by = e2[:, 1] * inv, -e2[:, 0] * inv                 # β = (r × e2) / den
+    gx, gy = -e1[:, 1] * inv, e1[:, 0] * inv                 # γ = (e1 × r) / den
+    b0 = bx * r0[:, 0] + by * r0[:, 1]
+    g0 = gx * r0[:, 0] + gy * r0[:, 1]
+    z = td[tri]
+    dzb, dzg = z[:, 1] - z[:, 0], z[:, 2] - z[:, 0]
+    span = np.maximum(size[tri, 0], size[tri, 1])
+    # box classes: the next of 1, 2, 3, 4, 6, 8, 12, 16, … (at most ~2× the pixels tested)
+    classes = np.unique(np.concatenate([2 ** np.arange(12), 3 * 2 ** np.arange(11)]))
+    cls = classes[np.searchsorted(classes, span)]
+    eps = -1e-9
+    for n in np.unique(cls):
+        sel = np.flatnonzero(cls == n)
+        dy, dx = np.divmod(np.arange(n * n), n)
+        inside = (dx[None, :] < size[tri[sel], 0:1]) & (dy[None, :] < size[tri[sel], 1:2])
+        beta = b0[sel, None] + bx[sel, None] * dx + by[sel, None] * dy
+        gamma = g0[sel, None] + gx[sel, None] * dx + gy[sel, None] * dy
+        inside &= (beta >= eps) & (gamma >= eps) & (beta + gamma <= 1 - eps)
+        k, m = np.nonzero(inside)
+        if len(k) == 0:
+            continue
+        s = sel[k]
+        dep = z[s, 0] + beta[k, m] * dzb[s] + gamma[k, m] * dzg[s]
+        fi = first[tri[s]]
+        flat = (fi[:, 1] + dy[m]) * w + fi[:, 0] + dx[m]
+        np.minimum.at(zb, flat, dep)
     return zb.reshape(h, w)
 
 

@@ -1,0 +1,53 @@
+"""The fit's z-buffer (core/fitting/visibility): pixel-centre rasterisation with the
+nearest depth kept, and the visibility of contour samples behind a nearer surface."""
+import numpy as np
+
+from gesture3d_addon.core.fitting.visibility import OcclusionMap, depth_raster
+
+
+def _square(x0, y0, size, depth):
+    """Two triangles of an axis-aligned square in the drawing plane at one depth."""
+    p2 = np.array([[x0, y0], [x0 + size, y0], [x0 + size, y0 + size], [x0, y0 + size]], float)
+    return p2, np.full(4, float(depth)), np.array([[0, 1, 2], [0, 2, 3]])
+
+
+def test_depth_raster_covers_pixel_centres_and_keeps_the_nearest_depth():
+    far_p, far_d, far_t = _square(0.0, 0.0, 10.0, 5.0)
+    near_p, near_d, near_t = _square(2.0, 3.0, 4.0, 1.0)
+    p2 = np.vstack([far_p, near_p])
+    depth = np.concatenate([far_d, near_d])
+    tris = np.vstack([far_t, near_t + 4])
+    zb = depth_raster(p2, depth, tris, np.array([-1.0, -1.0]), 1.0, (13, 13))
+    # pixel (i, j) has its centre at (-1 + j + 0.5, -1 + i + 0.5)
+    cx = -0.5 + np.arange(13)
+    inside_far = (cx >= 0) & (cx <= 10)
+    expect = np.full((13, 13), np.inf)
+    expect[np.ix_(inside_far, inside_far)] = 5.0
+    near_x = (cx >= 2) & (cx <= 6)
+    near_y = (cx >= 3) & (cx <= 7)
+    expect[np.ix_(near_y, near_x)] = 1.0
+    assert np.array_equal(zb, expect)
+
+
+def test_depth_raster_interpolates_depth_linearly_over_a_triangle():
+    p2 = np.array([[0.0, 0.0], [8.0, 0.0], [0.0, 8.0]])
+    depth = np.array([0.0, 8.0, 16.0])          # depth = x + 2 y
+    zb = depth_raster(p2, depth, np.array([[0, 1, 2]]), np.zeros(2), 1.0, (8, 8))
+    i, j = np.nonzero(np.isfinite(zb))
+    assert len(i) == 36                          # centres with x + y <= 8 (x, y = k + 0.5)
+    assert np.allclose(zb[i, j], (j + 0.5) + 2 * (i + 0.5))
+
+
+def test_samples_behind_a_nearer_square_are_hidden_and_its_own_border_is_not():
+    far_p, far_d, far_t = _square(0.0, 0.0, 20.0, 5.0)
+    near_p, near_d, near_t = _square(5.0, 5.0, 10.0, 1.0)
+    p2 = np.vstack([far_p, near_p])
+    depth = np.concatenate([far_d, near_d])
+    tris = np.vstack([far_t, near_t + 4])
+    occ = OcclusionMap(p2, depth, tris, 0.5)
+    samples = np.array([[10.0, 10.0],    # far surface point behind the near square: hidden
+                        [2.0, 10.0],     # far surface point beside it: visible
+                        [5.0, 10.0],     # the near square's own border: visible
+                        [10.0, 10.0]])   # the near square itself at its depth: visible
+    sample_depth = np.array([5.0, 5.0, 1.0, 1.0])
+    assert occ.visible(samples, sample_depth, 0.1).tolist() == [False, True, True, True]
