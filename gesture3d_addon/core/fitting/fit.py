@@ -251,13 +251,9 @@ class _Problem:
         """(θ (P, 3) relative rotation vectors vs the initial pose, λ (P,), dt (2,) in H)."""
         d0, t0, loc0 = init
         pb, ps = self.m.posing_bones, self.m.parent_slot
-        Q = np.empty((self.P, 3, 3))
-        for k in range(self.P):
-            b = pb[k]
-            if ps[k] < 0:
-                Q[k] = deltas[b] @ d0[b].T
-            else:
-                Q[k] = deltas[b] @ loc0[k].T @ deltas[pb[ps[k]]].T
+        # Q_k = Δ_k · L0_kᵀ · Δ_parentᵀ (a root's L0 is its initial delta, its parent I)
+        parent = np.where((ps >= 0)[:, None, None], deltas[pb[np.maximum(ps, 0)]], np.eye(3))
+        Q = deltas[pb] @ loc0.transpose(0, 2, 1) @ parent.transpose(0, 2, 1)
         theta = Rotation.from_matrix(Q).as_rotvec()
         lam = np.full(self.P, self.o.prior_rotation)
         lam[ps < 0] = self.o.prior_root_rotation
