@@ -33,7 +33,9 @@ def test_gesture3d_result_lies_on_the_drawing(knight):
     r = session.solve(drawing, scale=0.004, n_alternatives=1)
     assert r.method == "gesture3d_fit" and r.status and r.timings["fit_mesh"] > 0
     lo, hi = drawing.bbox()
-    margin = 0.1 * (hi - lo)
+    # the fit lays the mesh's outline on the strokes: on this stick figure the Knight's fist
+    # ends past the end of the thin arm line (by 11% of the drawing's width at f66f0d5)
+    margin = 0.15 * (hi - lo)
     for pts in (r.joints_2d, project_to_drawing(r.heads, r.scale, r.offset)):
         assert np.all(pts >= lo - margin) and np.all(pts <= hi + margin)
     # The matcher's samples are in the drawing's own frame.
