@@ -292,3 +292,31 @@ def test_depth_flipped_limb_mirrors_the_chain_through_the_picture_plane(knight_s
     # the 2D picture of the joints hardly changes (child offsets off the bone axis may move)
     j0, j1 = joint_positions(sk, g, pose), joint_positions(sk, g, flipped)
     assert np.abs(j0[:, [0, 2]] - j1[:, [0, 2]]).max() < 0.01 * sk.height, np.abs(j0 - j1).max(axis=0)
+
+
+def test_grafted_limbs_take_the_donor_limb_relative_to_its_parent(knight_skeleton):
+    from gesture3d_addon.core.fitting.search import grafted_limbs, limb_chains, subtree_slots
+    sk, g = knight_skeleton
+    model = build_skin_model(sk)
+    pose = _random_pose(sk, np.random.default_rng(5), 0.5)
+    donor = _random_pose(sk, np.random.default_rng(6), 0.5)
+    chains = limb_chains(model)[0]
+    arm = next(ch for ch in chains if sk.bone_names[model.posing_bones[ch[0]]] == "upperarm.r")
+    pb = model.posing_bones
+    grafted = grafted_limbs(model, sk, pose, donor, [arm])
+    limb = set(pb[subtree_slots(model, arm[0])].tolist())
+    par = pb[model.parent_slot[arm[0]]]
+    for b in np.flatnonzero(sk.posing):
+        if b in limb:
+            # the limb's rotation relative to its (unchanged) parent is the donor's
+            assert np.allclose(grafted[par].T @ grafted[b], donor[par].T @ donor[b], atol=1e-9)
+        else:
+            assert np.allclose(grafted[b], pose[b], atol=1e-12)
+    # every limb at once, and a donor equal to the pose changes nothing
+    everything = grafted_limbs(model, sk, pose, donor, chains)
+    for ch in chains:
+        p = pb[model.parent_slot[ch[0]]]
+        for k in subtree_slots(model, ch[0]):
+            b = pb[k]
+            assert np.allclose(everything[p].T @ everything[b], donor[p].T @ donor[b], atol=1e-9)
+    assert np.allclose(grafted_limbs(model, sk, pose, pose, chains)[sk.posing], pose[sk.posing], atol=1e-12)

@@ -80,6 +80,8 @@ class FitOptions:
     hop_rounds: int = 2                 # limb search + fit again from the best fit, kept when lower
     hop_swaps: bool = True              # ... after trying left/right limb swaps
     hop_depth_flips: bool = True        # ... and each limb mirrored through the picture plane
+    hop_grafts: bool = True             # ... and (first hop) limbs taken over from the other fits
+    graft_min_turn_deg: float = 15.0    # a donor limb is tried only when a bone of it differs this much
 
 
 @dataclass
@@ -493,8 +495,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     problem = _Problem(skeleton, model, drawing, scale, opts)
     t1 = time.perf_counter()
     starts = [(np.asarray(d, float), np.asarray(t, float)) for d, t in initial_poses]
-    from .search import (DistanceField, depth_flipped_limb, least_energy, limb_chains,
-                         mirror_chain_pairs, search_limbs, swapped_limbs)
+    from .search import (DistanceField, depth_flipped_limb, grafted_limbs, least_energy,
+                         limb_chains, limb_directions, mirror_chain_pairs, search_limbs,
+                         swapped_limbs)
     field = energy = None
     if opts.search != "none":
         field = DistanceField(drawing)
@@ -537,15 +540,27 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
         # wrong strokes is searched again from there, and the refit is kept when lower
         pairs = mirror_chain_pairs(model, skeleton) if opts.hop_swaps else []
         chains = limb_chains(model)[0]
-        for _ in range(opts.hop_rounds):
+        for hop_round in range(opts.hop_rounds):
             br = runs[best]
             d, t = br.d, br.t
             e_cur = None
+            if opts.hop_grafts and hop_round == 0 and energy is not None:
+                # limbs taken over from the other fits, limb by limb (fits from different
+                # starts often get different limbs right); only donor limbs that differ
+                donors = [r.d for i, r in enumerate(runs) if i != best and r.ev is not None]
+                cos_min = np.cos(np.radians(opts.graft_min_turn_deg))
+                for ch in chains:
+                    own = limb_directions(model, skeleton, d, ch)
+                    cands = [(grafted_limbs(model, skeleton, d, dn, [ch]), t) for dn in donors]
+                    cands = [c for c in cands if np.min(np.sum(
+                        limb_directions(model, skeleton, c[0], ch) * own, axis=1)) < cos_min]
+                    if cands:
+                        (d, t), e_cur = least_energy([(d, t)] + cands, energy, e_cur)
             if pairs and energy is not None:
                 swaps = [swapped_limbs(model, skeleton, d, [p]) for p in pairs]
                 if len(pairs) > 1:
                     swaps.append(swapped_limbs(model, skeleton, d, pairs))
-                (d, t), e_cur = least_energy([(d, t)] + [(sw, t) for sw in swaps], energy)
+                (d, t), e_cur = least_energy([(d, t)] + [(sw, t) for sw in swaps], energy, e_cur)
             if opts.hop_depth_flips and energy is not None:
                 for ch in chains:
                     (d, t), e_cur = least_energy(

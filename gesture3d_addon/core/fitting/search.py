@@ -17,7 +17,8 @@ of least energy is kept, the current one included. On the benchmark the unchecke
 moved even the true pose of the Mage (hat and cape) away; the checked search keeps it.
 Besides directions, two discrete moves the silhouette hardly tells apart are offered to
 the energy: left/right limb swaps (:func:`swapped_limbs`) and a limb mirrored through the
-picture plane (:func:`depth_flipped_limb`).
+picture plane (:func:`depth_flipped_limb`); and a limb can be taken over from another fit
+(:func:`grafted_limbs`).
 """
 from __future__ import annotations
 
@@ -428,6 +429,31 @@ def swapped_limbs(model, skeleton, deltas, pairs):
             new[a] = rotation_between(da, db) @ deltas[a]
             new[b] = rotation_between(db, da) @ deltas[b]
     return propagate_deltas(skeleton, new)
+
+
+def grafted_limbs(model, skeleton, deltas, donor, chains):
+    """Deltas with each limb of ``chains`` (the subtree of its first slot) posed as in
+    ``donor`` relative to the limb's parent slot: ``new_b = Δ_parent · donor_parentᵀ ·
+    donor_b`` (chains parents first).
+
+    Fits from different starts often get different limbs right; moving limbs over from
+    another fit (checked with the energy) recombines them."""
+    pb = model.posing_bones
+    new = np.array(deltas, float)
+    for chain in chains:
+        par = pb[model.parent_slot[chain[0]]]
+        rel = new[par] @ donor[par].T
+        for k in subtree_slots(model, chain[0]):
+            new[pb[k]] = rel @ donor[pb[k]]
+    return propagate_deltas(skeleton, new)
+
+
+def limb_directions(model, skeleton, deltas, chain):
+    """(n, 3) unit directions of the posing bones below ``chain[0]`` (view frame)."""
+    pb = model.posing_bones[subtree_slots(model, chain[0])]
+    rest = skeleton.rest_tails[pb] - skeleton.rest_heads[pb]
+    d = np.einsum("bij,bj->bi", deltas[pb], rest)
+    return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
 
 
 def depth_flipped_limb(model, skeleton, deltas, chain):
