@@ -11,12 +11,15 @@ def _square(x0, y0, size, depth):
     return p2, np.full(4, float(depth)), np.array([[0, 1, 2], [0, 2, 3]])
 
 
+def _near_square_over_far_one(far, near):
+    """``(p2, depth, triangles)`` of two squares, each ``(x0, y0, size, depth)``."""
+    far_p, far_d, far_t = _square(*far)
+    near_p, near_d, near_t = _square(*near)
+    return np.vstack([far_p, near_p]), np.concatenate([far_d, near_d]), np.vstack([far_t, near_t + 4])
+
+
 def test_depth_raster_covers_pixel_centres_and_keeps_the_nearest_depth():
-    far_p, far_d, far_t = _square(0.0, 0.0, 10.0, 5.0)
-    near_p, near_d, near_t = _square(2.0, 3.0, 4.0, 1.0)
-    p2 = np.vstack([far_p, near_p])
-    depth = np.concatenate([far_d, near_d])
-    tris = np.vstack([far_t, near_t + 4])
+    p2, depth, tris = _near_square_over_far_one((0.0, 0.0, 10.0, 5.0), (2.0, 3.0, 4.0, 1.0))
     zb = depth_raster(p2, depth, tris, np.array([-1.0, -1.0]), 1.0, (13, 13))
     # pixel (i, j) has its centre at (-1 + j + 0.5, -1 + i + 0.5)
     cx = -0.5 + np.arange(13)
@@ -39,11 +42,7 @@ def test_depth_raster_interpolates_depth_linearly_over_a_triangle():
 
 
 def test_samples_behind_a_nearer_square_are_hidden_and_its_own_border_is_not():
-    far_p, far_d, far_t = _square(0.0, 0.0, 20.0, 5.0)
-    near_p, near_d, near_t = _square(5.0, 5.0, 10.0, 1.0)
-    p2 = np.vstack([far_p, near_p])
-    depth = np.concatenate([far_d, near_d])
-    tris = np.vstack([far_t, near_t + 4])
+    p2, depth, tris = _near_square_over_far_one((0.0, 0.0, 20.0, 5.0), (5.0, 5.0, 10.0, 1.0))
     occ = OcclusionMap(p2, depth, tris, 0.5)
     samples = np.array([[10.0, 10.0],    # far surface point behind the near square: hidden
                         [2.0, 10.0],     # far surface point beside it: visible
