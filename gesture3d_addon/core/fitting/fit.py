@@ -80,7 +80,7 @@ class FitOptions:
     hop_rounds: int = 2                 # limb search + fit again from the best fit, kept when lower
     hop_swaps: bool = True              # ... after trying left/right limb swaps
     hop_depth_flips: bool = True        # ... and each limb mirrored through the picture plane
-    hop_grafts: bool = True             # ... and (first hop) limbs taken over from the other fits
+    hop_grafts: bool = True             # ... and limbs taken over from the other fits and starts
     graft_min_turn_deg: float = 15.0    # a donor limb is tried only when a bone of it differs this much
 
 
@@ -540,14 +540,16 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
         # wrong strokes is searched again from there, and the refit is kept when lower
         pairs = mirror_chain_pairs(model, skeleton) if opts.hop_swaps else []
         chains = limb_chains(model)[0]
-        for hop_round in range(opts.hop_rounds):
+        for _ in range(opts.hop_rounds):
             br = runs[best]
             d, t = br.d, br.t
             e_cur = None
-            if opts.hop_grafts and hop_round == 0 and energy is not None:
-                # limbs taken over from the other fits, limb by limb (fits from different
-                # starts often get different limbs right); only donor limbs that differ
+            if opts.hop_grafts and energy is not None:
+                # limbs taken over from the other fits and the searched starts, limb by limb
+                # (fits from different starts often get different limbs right); only donor
+                # limbs that differ
                 donors = [r.d for i, r in enumerate(runs) if i != best and r.ev is not None]
+                donors += [r.init[0] for r in runs[:len(starts)]]
                 cos_min = np.cos(np.radians(opts.graft_min_turn_deg))
                 for ch in chains:
                     own = limb_directions(model, skeleton, d, ch)
