@@ -28,6 +28,19 @@ pipeline's own starts; two runs side by side on 2 cores):
     perturbed (every 2nd, 31)  PCK@0.05 0.801  angle mean 36.9 median 24.2  depth 0.738  success 0.10
     (before the energy-checked search: clean PCK 0.693, median 24.7, depth 0.747, success 0.13)
     --starts truth --filter mage --pert clean: PCK 1.00 kept (the unchecked search: 0.25)
+Measured 2026-12-16 (--starts pipeline+bind --yaws=-40,0,40, the benchmark's starts; two
+runs side by side on 2 cores):
+
+    pixel-centre z-buffer (1876ba3)  clean PCK@0.05 0.814 angle mean 31.0 median 15.7 depth 0.804 success 0.23
+    + limb grafts, first hop          clean 0.828 29.5 15.4 0.799 0.23   perturbed/2 0.829 33.7 20.7 0.749 0.19
+      (without grafts, perturbed/2: 0.795 36.5 21.9 0.705 0.10)
+    + grafts every hop, from starts   clean 0.837 29.1 15.4 0.796 0.29   perturbed/2 0.830 32.1 19.9 0.763 0.23
+    tried and dropped: coarse sampling (2% step) for the coarse LM and the search checks (clean
+    energies up, e.g. knight_pickup 0.058 -> 0.291), rolls +-60/90 (no change), 4 hop rounds
+    (no change), a short refit of each limb's best-scoring direction (PCK 0.805), 5 bind yaws
+    (worse ranking), search_verify=6 (PCK 0.791), search='replace' (worse).
+    --starts truth --opt "search='none'": every clean case PCK >= 0.96; the fits above end
+    above the truth's energy wherever they fail (a search failure, not the energy's).
 """
 import argparse
 import json
