@@ -546,16 +546,20 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
             e_cur = None
             if opts.hop_grafts and energy is not None:
                 # limbs taken over from the other fits and the searched starts, limb by limb
-                # (fits from different starts often get different limbs right); only donor
-                # limbs that differ
+                # (fits from different starts often get different limbs right); a donor limb
+                # is tried when it differs from the current one and from those tried
                 donors = [r.d for i, r in enumerate(runs) if i != best and r.ev is not None]
                 donors += [r.init[0] for r in runs[:len(starts)]]
                 cos_min = np.cos(np.radians(opts.graft_min_turn_deg))
                 for ch in chains:
-                    own = limb_directions(model, skeleton, d, ch)
-                    cands = [(grafted_limbs(model, skeleton, d, dn, [ch]), t) for dn in donors]
-                    cands = [c for c in cands if np.min(np.sum(
-                        limb_directions(model, skeleton, c[0], ch) * own, axis=1)) < cos_min]
+                    seen = [limb_directions(model, skeleton, d, ch)]
+                    cands = []
+                    for dn in donors:
+                        g = grafted_limbs(model, skeleton, d, dn, [ch])
+                        dirs = limb_directions(model, skeleton, g, ch)
+                        if all(np.min(np.sum(dirs * s, axis=1)) < cos_min for s in seen):
+                            seen.append(dirs)
+                            cands.append((g, t))
                     if cands:
                         (d, t), e_cur = least_energy([(d, t)] + cands, energy, e_cur)
             if pairs and energy is not None:
