@@ -249,6 +249,7 @@ def evaluate(cases, worker_outputs, manifest_parents):
                 m = M.case_metrics(res.get("joints"), c["gt"], par, H)
                 row.update(m)
                 row["time_s"] = (res.get("timings_s") or {}).get("total")
+                row["match_2d_s"] = (res.get("timings_s") or {}).get("match_2d")
                 row["result_joints"] = res.get("joints")
             rows.append(row)
     return rows
@@ -272,6 +273,7 @@ COLUMNS = [("cases", "cases", None), ("PCK@0.05", "pck05", "pct"), ("PCK@0.10", 
            ("angle mean", "angle_mean", "deg"), ("angle median", "angle_median", "deg"),
            ("depth order", "depth", "pct"), ("success", "success", "pct"),
            ("solve s median", "time_median", "s"), ("solve s p90", "time_p90", "s"),
+           ("2D step s median", "match_median", "s"),
            ("call s median", "wall_median", "s"), ("peak MB", "peak_mb", "mb"),
            ("errors", "errors", None)]
 
@@ -387,7 +389,7 @@ error: angle between result and truth of `tail_3d − head_3d` over `eval_bones`
 all bones of the group (mean, median). Depth order: over bones whose true |Δy| exceeds 0.3
 of their length, the share with the same sign of Δy in the result (pooled). Success: a
 case with PCK@0.05 ≥ 0.9 and mean angle error ≤ 20°. Solve time: the result's
-`timings_s.total`; call time: wall seconds of `CharacterSession.pose_svg` (reading the SVG,
+`timings_s.total`; 2D step: its `timings_s.match_2d` (the §5–6 matcher; for `bind` the placement of the bind pose); call time: wall seconds of `CharacterSession.pose_svg` (reading the SVG,
 solving, writing the pose); peak MB: the peak resident memory of the worker process
 (Blender included; it is {base_mb} MB after the character is loaded). The whole command
 (`scripts/gesture3d.py pose`, Blender start-up included) is timed on one case per character. A case whose solve

@@ -152,7 +152,7 @@ def case_metrics(result, truth_case, parents, H):
 
 def aggregate(rows):
     """Summary of a group of per-case rows (each: a case_metrics dict plus ``time_s``,
-    ``wall_s``, ``peak_mb``, and ``error`` — a message when the solve failed).
+    ``match_2d_s``, ``wall_s``, ``peak_mb``, and ``error`` — a message when the solve failed).
 
     PCK and the success rate are means over cases (a failed case counts as PCK 0 and not
     successful); bone angle errors are pooled over all eval bones of the solved cases;
@@ -176,6 +176,8 @@ def aggregate(rows):
     t = [r["time_s"] for r in ok if r.get("time_s") is not None]
     out["time_median"] = float(np.median(t)) if t else float("nan")
     out["time_p90"] = float(np.percentile(t, 90)) if t else float("nan")
+    t2 = [r["match_2d_s"] for r in ok if r.get("match_2d_s") is not None]
+    out["match_median"] = float(np.median(t2)) if t2 else float("nan")
     w = [r["wall_s"] for r in ok if r.get("wall_s") is not None]
     out["wall_median"] = float(np.median(w)) if w else float("nan")
     pk = [r["peak_mb"] for r in rows if r.get("peak_mb") is not None]
