@@ -1,16 +1,20 @@
 """A coarse z-buffer for the visibility of contour samples (orthographic view along +Y).
 
 The posed triangles are rasterised at pixel centres into a depth raster over the drawing
-plane; the raster keeps the nearest depth (smallest y) per pixel. A contour sample counts as hidden when every
-pixel of its 3×3 neighbourhood holds a surface nearer than the sample by more than a
-tolerance: the maximum over the neighbourhood keeps a limb's own silhouette visible
-(pixels just outside the limb see past it), while a contour behind an occluding part is
-hidden.
+plane; the raster keeps the nearest depth (smallest y) per pixel. A contour sample counts
+as hidden when every pixel of its 3×3 neighbourhood holds a surface nearer than the sample
+by more than a tolerance: the maximum over the neighbourhood keeps a limb's own
+silhouette visible (pixels just outside the limb see past it), while a contour behind an
+occluding part is hidden.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy.ndimage import maximum_filter
+
+#: Bounding-box sizes (pixels) triangles are batched by: 1, 2, 3, 4, 6, 8, 12, 16, …
+#: (a box is tested at the next size up, at most ~2× its own pixels).
+_BOX_CLASSES = np.unique(np.concatenate([2 ** np.arange(12), 3 * 2 ** np.arange(11)]))
 
 
 def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: np.ndarray,
@@ -56,9 +60,7 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
     z = td[tri]
     dzb, dzg = z[:, 1] - z[:, 0], z[:, 2] - z[:, 0]
     span = np.maximum(size[tri, 0], size[tri, 1])
-    # box classes: the next of 1, 2, 3, 4, 6, 8, 12, 16, … (at most ~2× the pixels tested)
-    classes = np.unique(np.concatenate([2 ** np.arange(12), 3 * 2 ** np.arange(11)]))
-    cls = classes[np.searchsorted(classes, span)]
+    cls = _BOX_CLASSES[np.searchsorted(_BOX_CLASSES, span)]
     eps = -1e-9
     for n in np.unique(cls):
         sel = np.flatnonzero(cls == n)
