@@ -37,6 +37,7 @@ runs side by side on 2 cores):
     + grafts every hop, from starts   clean 0.837 29.1 15.4 0.796 0.29   perturbed/2 0.830 32.1 19.9 0.763 0.23
     + donor limbs deduplicated        clean 0.837 28.9 15.4 0.796 0.29   perturbed/2 0.830 32.2 20.0 0.755 0.23  (~1 s less)
     keep_starts=4 on top              clean 0.843 28.6 15.2 0.791 0.29   perturbed/2 unchanged (not adopted)
+    swaps of same-parent limbs (the Fox's tail and hind legs): all 21 Fox cases unchanged (not adopted)
     tried and dropped: coarse sampling (2% step) for the coarse LM and the search checks (clean
     energies up, e.g. knight_pickup 0.058 -> 0.291), rolls +-60/90 (no change), 4 hop rounds
     (no change), a short refit of each limb's best-scoring direction (PCK 0.805), 5 bind yaws
