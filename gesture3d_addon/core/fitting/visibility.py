@@ -34,10 +34,9 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
     q = (np.asarray(p2, float) - lo) / pixel - 0.5          # pixel centres at integers
     tp = q[triangles]                                        # (T, 3, 2)
     td = np.asarray(depth, float)[triangles]                 # (T, 3)
-    e1 = tp[:, 1] - tp[:, 0]
-    e2 = tp[:, 2] - tp[:, 0]
-    den = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     a, b, c = tp[:, 0], tp[:, 1], tp[:, 2]
+    e1, e2 = b - a, c - a
+    den = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     first = np.ceil(np.minimum(np.minimum(a, b), c) - 1e-9).astype(np.int64)   # (T, 2) box's first centre
     last = np.floor(np.maximum(np.maximum(a, b), c) + 1e-9).astype(np.int64)
     first = np.maximum(first, 0)
@@ -50,9 +49,8 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
     # barycentric coordinates β, γ and the depth as affine functions of the pixel centre
     # (x, y), relative to the box's first centre: f = f0 + fx·dx + fy·dy
     inv = 1.0 / den[tri]
-    a = tp[tri, 0]
     e1, e2 = e1[tri], e2[tri]
-    r0 = first[tri] - a                                      # (n, 2)
+    r0 = first[tri] - a[tri]                                 # (n, 2)
     bx, by = e2[:, 1] * inv, -e2[:, 0] * inv                 # β = (r × e2) / den
     gx, gy = -e1[:, 1] * inv, e1[:, 0] * inv                 # γ = (e1 × r) / den
     b0 = bx * r0[:, 0] + by * r0[:, 1]
