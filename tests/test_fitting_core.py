@@ -320,3 +320,61 @@ def test_grafted_limbs_take_the_donor_limb_relative_to_its_parent(knight_skeleto
             b = pb[k]
             assert np.allclose(everything[p].T @ everything[b], donor[p].T @ donor[b], atol=1e-9)
     assert np.allclose(grafted_limbs(model, sk, pose, pose, chains)[sk.posing], pose[sk.posing], atol=1e-12)
+
+
+def test_sphere_front_faces_are_the_half_toward_the_viewer():
+    from gesture3d_addon.core.fitting.mesh import facing
+    v, t = _uv_sphere(n_seg=16, n_ring=8)     # wound clockwise seen from outside
+    sk = _two_bone_skeleton(v, t, np.zeros(len(v)))
+    m = build_skin_model(sk)
+    a, b, c = (m.vertices[m.triangles[:, i]] for i in range(3))
+    assert m.closed.all() and np.all(np.einsum("ij,ij->i", np.cross(b - a, c - a), a + b + c) > 0)
+    front, back = facing(m, m.vertices)
+    centre_y = m.vertices[m.triangles].mean(axis=1)[:, 1]
+    # the view looks along +Y: the faces toward the viewer are those at negative y
+    assert front.sum() == back.sum() == len(t) // 2
+    assert np.all(centre_y[front] < 0) and np.all(centre_y[back] > 0)
+    assert not np.any(front & back)
+    assert np.array_equal(contour_edges(m, m.vertices, (front, back)), contour_edges(m, m.vertices))
+
+
+def test_front_faces_alone_hide_the_same_contour_samples_on_the_knight(knight_skeleton):
+    """The fit's z-buffer draws front faces only: on a closed mesh the nearest surface
+    at a pixel faces the viewer, so hidden contour samples stay hidden."""
+    from gesture3d_addon.core.fitting.mesh import contour_samples, facing, slot_transforms, skin
+    from gesture3d_addon.core.fitting.visibility import OcclusionMap
+    sk, _ = knight_skeleton
+    m = build_skin_model(sk)
+    scale = 0.005
+    pose = _random_pose(sk, np.random.default_rng(3), 0.6)
+    R, T, _ = slot_transforms(m, sk, pose, np.zeros(3))
+    posed = skin(m, R, T)
+    p2 = project(posed, scale)
+    H = float(np.linalg.norm(p2.max(axis=0) - p2.min(axis=0)))
+    pts, _, va, vb, tt, _ = contour_samples(m, posed, scale, 0.005 * H)
+    depth = (1 - tt) * posed[va, 1] + tt * posed[vb, 1]
+    front, _ = facing(m, posed)
+    tol = 0.01 * m.height
+    every = OcclusionMap(p2, posed[:, 1], m.triangles, H / 100).visible(pts, depth, tol)
+    culled = OcclusionMap(p2, posed[:, 1], m.triangles[front], H / 100).visible(pts, depth, tol)
+    assert 0.1 < every.mean() < 0.95                 # the pose hides part of its contour
+    assert np.mean(every != culled) < 0.005, np.mean(every != culled)
+
+
+def test_turned_body_turns_every_posing_bone_about_the_root_head(knight_skeleton):
+    from gesture3d_addon.core.fitting.search import turned_body
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    sk, _ = knight_skeleton
+    m = build_skin_model(sk)
+    pose = _random_pose(sk, np.random.default_rng(8), 0.4)
+    yaw = np.array([0.0, 0.0, np.radians(25.0)])
+    turned = turned_body(m, sk, pose, yaw)
+    G = axis_angle_to_matrix(yaw)
+    pb = m.posing_bones
+    assert np.allclose(turned[pb], G @ pose[pb], atol=1e-12)
+    h0, t0 = forward_kinematics(sk, pose, np.zeros(3))
+    h1, t1 = forward_kinematics(sk, turned, np.zeros(3))
+    root = pb[0]
+    assert np.allclose(h1[root], h0[root], atol=1e-12)
+    # every posing bone's tail turns about the root head
+    assert np.allclose(t1[pb] - h1[root], (t0[pb] - h0[root]) @ G.T, atol=1e-9)

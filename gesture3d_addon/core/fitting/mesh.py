@@ -48,6 +48,7 @@ class SkinModel:
     edge_f0: np.ndarray = None      # (E,) first incident triangle
     edge_f1: np.ndarray = None      # (E,) second incident triangle (-1 for a boundary)
     multi_edges: np.ndarray = None  # edges with more than two triangles
+    closed: np.ndarray = None       # (T,) bool: the triangle's connected part is closed
 
     @property
     def n_slots(self) -> int:
@@ -111,8 +112,28 @@ def build_skin_model(skeleton) -> SkinModel:
     f0 = f[order][first_pos]
     f1 = np.where(count >= 2, f[order][np.minimum(first_pos + 1, len(order) - 1)], -1)
     multi = np.flatnonzero(count > 2)
+    tris, closed = _outward_winding(verts, tris, edges, count)
     return SkinModel(posing, parent_slot, subtree, verts, dense, tris, edges, inc, count, height,
-                     f0, f1, multi)
+                     f0, f1, multi, closed)
+
+
+def _outward_winding(verts, tris, edges, edge_count):
+    """``(triangles (T, 3), closed (T,) bool)``: each connected part of the mesh wound
+    counter-clockwise seen from outside (a closed part with negative signed volume is
+    reversed), and whether the triangle's part is closed (every edge in two triangles).
+    Only closed, outward parts may skip their back faces in a z-buffer."""
+    from scipy.sparse.csgraph import connected_components
+    n = len(verts)
+    g = sp.csr_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    _, label = connected_components(g, directed=False)
+    part = label[tris[:, 0]]
+    open_part = np.zeros(label.max() + 1, dtype=bool)
+    open_part[label[edges[edge_count != 2, 0]]] = True
+    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
+    volume = np.bincount(part, np.einsum("ij,ij->i", a, np.cross(b, c)), len(open_part))
+    flip = (volume < 0)[part] & ~open_part[part]
+    tris = np.where(flip[:, None], tris[:, ::-1], tris)
+    return tris, ~open_part[part]
 
 
 def slot_transforms(model: SkinModel, skeleton, deltas: np.ndarray, root_translation):
@@ -141,18 +162,24 @@ def skin(model: SkinModel, R: np.ndarray, T: np.ndarray, index=None) -> np.ndarr
     return out + W @ T
 
 
-def contour_edges(model: SkinModel, posed: np.ndarray) -> np.ndarray:
-    """Indexes of the occluding-contour edges of the posed mesh under the view along +Y:
-    edges shared by a front-facing (normal ``n_y < 0``) and a back-facing triangle, plus
-    boundary edges."""
+def facing(model: SkinModel, posed: np.ndarray):
+    """``(front (T,) bool, back (T,) bool)``: triangles of the posed mesh facing the viewer
+    (normal ``n_y < 0`` under the view along +Y) and facing away; edge-on (degenerate)
+    triangles are neither."""
     tri = model.triangles
     a, b, c = posed[tri[:, 0]], posed[tri[:, 1]], posed[tri[:, 2]]
     # y component of cross(b − a, c − a), and the area for degeneracy.
     u, w = b - a, c - a
     ny = u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2]
     scale = np.abs(u).max(axis=1) * np.abs(w).max(axis=1) + 1e-300
-    front = ny < -1e-9 * scale
-    back = ny > 1e-9 * scale
+    return ny < -1e-9 * scale, ny > 1e-9 * scale
+
+
+def contour_edges(model: SkinModel, posed: np.ndarray, faces=None) -> np.ndarray:
+    """Indexes of the occluding-contour edges of the posed mesh under the view along +Y:
+    edges shared by a front-facing and a back-facing triangle, plus boundary edges.
+    ``faces``: :func:`facing` of ``posed`` when already computed."""
+    front, back = facing(model, posed) if faces is None else faces
     f0, f1 = model.edge_f0, model.edge_f1
     two = f1 >= 0
     g1 = np.where(two, f1, 0)

@@ -208,6 +208,18 @@ def least_energy(poses, energy, known=None):
     return poses[i], values[i]
 
 
+def turned_body(model, skeleton, deltas, rotvec):
+    """Deltas with the whole figure turned by the world-frame rotation vector ``rotvec
+    (3,)`` (radians) about the posing root's head; FK keeps that head where it is, so the
+    root translation is unchanged. About the view axis y it is an in-plane roll, about
+    the vertical z a yaw, about x a pitch toward or away from the viewer."""
+    G = axis_angle_to_matrix(np.asarray(rotvec, float))
+    new = np.array(deltas, float)
+    for b in model.posing_bones:
+        new[b] = G @ new[b]
+    return propagate_deltas(skeleton, new)
+
+
 def _turn_chain(m, sk, deltas, k1, k2, g1, g2):
     """Deltas with slot ``k1``'s subtree turned by ``g1 (3, 3)`` about its head and then
     slot ``k2``'s subtree (if ``g2`` is given) by ``g2``."""
@@ -289,14 +301,7 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         cands.sort(key=lambda c: c[0])
 
         def torso_pose(roll, i):
-            d = deltas
-            if roll != 0.0:
-                G = axis_angle_to_matrix(np.array([0.0, roll, 0.0]))
-                new = deltas.copy()
-                for k in range(m.n_slots):
-                    new[m.posing_bones[k]] = G @ deltas[m.posing_bones[k]]
-                d = propagate_deltas(sk, new)
-                # the rotation is about the root head: FK keeps the root head where it is
+            d = turned_body(m, sk, deltas, np.array([0.0, roll, 0.0])) if roll != 0.0 else deltas
             return d, t + shifts[i]
 
         if energy is None:
