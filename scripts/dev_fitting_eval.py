@@ -44,7 +44,30 @@ runs side by side on 2 cores):
     (worse ranking), search_verify=6 (PCK 0.791), search='replace' (worse).
     --starts truth --opt "search='none'": every clean case PCK >= 0.96; the fits above end
     above the truth's energy wherever they fail (a search failure, not the energy's).
-"""
+Measured 2026-12-16, session 5 (same starts; clean PCK depth success, fit median):
+
+    session start (730edd5)                   clean 0.837 depth 0.796 success 0.29  8.0 s
+    whole figure turned +-20 deg yaw and refit as a last hop: clean 0.838 0.777 0.29 9.7 s;
+      with +-30 deg pitch too 0.833 0.780 0.29 10.8 s. It lowers the energy (mage_use_item
+      0.283 -> 0.087, fox_run_f017 0.166 -> 0.107) but not the errors: not adopted
+    whole figure mirrored through the picture plane (left/right exchanged): a symmetric
+      mesh's silhouette is unchanged, but with visibility every case's energy rises
+      (e.g. knight_hit 0.069 -> 0.541): not adopted
+    limb bones below the second pulled to their rest relation to the parent (KayKit
+      wrists never bend in the clips: truth bend 3 deg, fits 3-127 deg), lambda 0.005 / 0.02 /
+      0.05: clean 0.805 0.755 / 0.828 0.818 / 0.816 0.780; 0.02 perturbed/2 0.839 0.802 0.19.
+      Not monotone in lambda: within the run-to-run spread, not adopted
+    the lowest-energy fit of the five runs above, case by case: PCK 0.843, depth 0.771 (lower
+      energy does not mean better depth: an orthographic silhouette only tells depth
+      through occlusion)
+    diagnosis of the clean failures (fits vs the fit from the truth): the root is off by
+      20-70 deg in barbarian_death/pickup, mage_pickup/spawn_air/use_item, fox_run_f017/f022;
+      the truth's limbs grafted onto a failed fit's torso raise the energy in every case
+    back faces left out of the z-buffer (3 of 27563 contour samples change visibility; a
+      near-null change, so it measures the run-to-run spread): clean 0.837 0.791 0.26,
+      perturbed/2 0.818 0.747 0.19 (before: 0.830 0.755 0.23) -- differences of this size
+      are noise
+
 import argparse
 import json
 import os
