@@ -339,9 +339,11 @@ def test_sphere_front_faces_are_the_half_toward_the_viewer():
 
 
 def test_front_faces_alone_hide_the_same_contour_samples_on_the_knight(knight_skeleton):
-    """The fit's z-buffer draws front faces only: on a closed mesh the nearest surface
-    at a pixel faces the viewer, so hidden contour samples stay hidden."""
-    from gesture3d_addon.core.fitting.mesh import contour_samples, facing, slot_transforms, skin
+    """The fit's z-buffer skips the back faces of closed parts: the nearest surface of a
+    closed part faces the viewer, so hidden contour samples stay hidden (checked here with
+    every back face skipped, and with the fit's own choice)."""
+    from gesture3d_addon.core.fitting.mesh import (contour_samples, facing, occluding_triangles,
+                                                   slot_transforms, skin)
     from gesture3d_addon.core.fitting.visibility import OcclusionMap
     sk, _ = knight_skeleton
     m = build_skin_model(sk)
@@ -359,6 +361,10 @@ def test_front_faces_alone_hide_the_same_contour_samples_on_the_knight(knight_sk
     culled = OcclusionMap(p2, posed[:, 1], m.triangles[front], H / 100).visible(pts, depth, tol)
     assert 0.1 < every.mean() < 0.95                 # the pose hides part of its contour
     assert np.mean(every != culled) < 0.005, np.mean(every != culled)
+    drawn = occluding_triangles(m, front)
+    assert len(m.triangles[front]) <= len(drawn) < len(m.triangles)
+    fit = OcclusionMap(p2, posed[:, 1], drawn, H / 100).visible(pts, depth, tol)
+    assert np.mean(every != fit) < 0.005, np.mean(every != fit)
 
 
 def test_turned_body_turns_every_posing_bone_about_the_root_head(knight_skeleton):

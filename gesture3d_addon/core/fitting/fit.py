@@ -33,7 +33,8 @@ from scipy.spatial.transform import Rotation
 from ..drawing import resample_drawing
 from ..kinematics import joint_positions, propagate_deltas
 from ..rotations import axis_angle_to_matrix
-from .mesh import SkinModel, build_skin_model, contour_edges, contour_samples, facing, skin, slot_transforms
+from .mesh import (SkinModel, build_skin_model, contour_edges, contour_samples, facing,
+                   occluding_triangles, project, skin, slot_transforms)
 from .visibility import OcclusionMap
 
 
@@ -170,12 +171,10 @@ class _Problem:
         if use_vis:
             occ = occlusion
             if occ is None:
-                p2 = np.column_stack([posed[:, 0] / s, -posed[:, 2] / s])
-                # the nearest surface at a pixel of a closed part faces the viewer: its
-                # back faces are not drawn (on the benchmark poses 3 of 27563 contour
-                # samples change visibility; the z-buffer takes ~40% less time)
-                drawn = faces[0] | ~m.closed
-                occ = OcclusionMap(p2, posed[:, 1], m.triangles[drawn], self.H / o.vis_pixels)
+                # back faces of closed parts are not drawn (culling every back face changed
+                # 3 of 27563 contour samples' visibility on benchmark poses, ~40% less time)
+                occ = OcclusionMap(project(posed, s), posed[:, 1],
+                                   occluding_triangles(m, faces[0]), self.H / o.vis_pixels)
             dep = (1 - tt) * posed[va, 1] + tt * posed[vb, 1]
             vis = occ.visible(pts, dep, o.vis_tol * m.height)
             if vis.sum() >= 10:

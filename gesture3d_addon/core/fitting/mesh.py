@@ -175,6 +175,13 @@ def facing(model: SkinModel, posed: np.ndarray):
     return ny < -1e-9 * scale, ny > 1e-9 * scale
 
 
+def occluding_triangles(model: SkinModel, front: np.ndarray) -> np.ndarray:
+    """``(T', 3)`` triangles a z-buffer of the posed mesh has to draw: the front faces
+    (``front (T,) bool``, from :func:`facing`) of closed parts — the nearest surface of a
+    closed part faces the viewer — and both sides of open parts (a cape, a brim)."""
+    return model.triangles[front | ~model.closed]
+
+
 def contour_edges(model: SkinModel, posed: np.ndarray, faces=None) -> np.ndarray:
     """Indexes of the occluding-contour edges of the posed mesh under the view along +Y:
     edges shared by a front-facing and a back-facing triangle, plus boundary edges.

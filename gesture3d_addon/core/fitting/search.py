@@ -252,7 +252,7 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
     beam : 0 searches a limb's first two bones jointly (``n_dir1 × n_dir2`` candidates);
         else the first bone alone, then both below its ``beam`` best directions
     """
-    from .mesh import skin, slot_transforms
+    from .mesh import project, skin, slot_transforms
 
     m, sk, s = problem.m, problem.sk, problem.s
     H = problem.H
@@ -324,7 +324,7 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         occ = None
         if visibility:
             rest_tris = m.triangles[~part.tri_mask]
-            p2 = np.column_stack([posed[:, 0] / s, -posed[:, 2] / s])
+            p2 = project(posed, s)
             occ = (OcclusionMap(p2, posed[:, 1], rest_tris, H / problem.o.vis_pixels),
                    problem.o.vis_tol * m.height)
         if two_sided:
