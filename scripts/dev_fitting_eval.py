@@ -67,6 +67,7 @@ Measured 2026-12-16, session 5 (same starts; clean PCK depth success, fit median
       near-null change, so it measures the run-to-run spread): clean 0.837 0.791 0.26,
       perturbed/2 0.818 0.747 0.19 (before: 0.830 0.755 0.23) -- differences of this size
       are noise
+"""
 
 import argparse
 import json
