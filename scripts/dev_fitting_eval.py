@@ -67,6 +67,28 @@ Measured 2026-12-16, session 5 (same starts; clean PCK depth success, fit median
       near-null change, so it measures the run-to-run spread): clean 0.837 0.791 0.26,
       perturbed/2 0.818 0.747 0.19 (before: 0.830 0.755 0.23) -- differences of this size
       are noise
+Measured 2026-12-16, session 6 (same starts; clean PCK depth success):
+
+    model contour farther than 0.03 H from every stroke costs a flat 0.3 (an undrawn
+      occluder): from the truth, occluded PCK 0.877 -> 0.970 (clean from the truth 0.999
+      kept); with the benchmark's starts occluded 0.580 -> 0.550, clean 0.824 0.774 0.23:
+      the occluded failures are search failures (mage_pickup/interact_occluded end at
+      energy 0.45-0.55 from every start; the fit from the truth 0.08): not adopted
+    a torso turn (yaw +-30/60, pitch +-30, the limbs keeping their world directions) and a
+      15-iteration refit from the saved fits, kept when lower: clean PCK 0.837 -> 0.838,
+      median 15.4 -> 13.5, depth 0.796 -> 0.807, success 0.29 -> 0.23, +1.3 s: not adopted
+    front-of-body tie-break for arms (the saved fits' arm bones with clear depth: mirroring
+      those pointing behind the fitted torso's front would fix 13 and break 15): dropped
+    hinge sense (hinges.py): the truth folds 0 of 82 clean arm/leg joints bent > 20 deg
+      against the rest pre-bend (5 of 250 hinge joints counting the Fox's paws and one
+      Knight ankle); the fits folded 14 (clean) and 31 (perturbed). hinge_weight=0.02 +
+      hop_hinge_flips: clean 0.830 0.807 0.26, folds 14 -> 2; perturbed (62) 0.748 0.747
+      0.18 vs 0.754 0.736 0.16 without, folds 31 -> 3. hinge_weight=0.05: clean 0.832
+      0.777 0.23; the flips alone (weight 0): clean 0.840 0.804 0.29. Unfolding the saved
+      fits' folded hinges after the fact (lowest-energy valid flip, 0 or 10 refit
+      iterations): clean unchanged (0.837 / 0.834) -- a fold tells that a bone is wrong, not
+      which. Adopted (0.02 + flips) for the poses an animator accepts, within the spread
+      on every metric
 """
 
 import argparse

@@ -35,6 +35,7 @@ from ..kinematics import joint_positions, propagate_deltas
 from ..rotations import axis_angle_to_matrix
 from .mesh import (SkinModel, build_skin_model, contour_edges, contour_samples, facing,
                    occluding_triangles, project, skin, slot_transforms)
+from .hinges import folded_hinges, hinge_flips, hinge_pairs, hinge_violation
 from .visibility import OcclusionMap
 
 
@@ -83,12 +84,15 @@ class FitOptions:
     hop_depth_flips: bool = True        # ... and each limb mirrored through the picture plane
     hop_grafts: bool = True             # ... and limbs taken over from the other fits and starts
     graft_min_turn_deg: float = 15.0    # a donor limb is tried only when a bone of it differs this much
+    hinge_weight: float = 0.02          # energy per radian a knee/elbow folds against the rest pre-bend
+                                        # (hinges.py); in the energy that ranks and checks, not in LM steps
+    hop_hinge_flips: bool = True        # basin hop: each backward-folded hinge offered its depth flips
 
 
 @dataclass
 class FitResult:
     """deltas (B, 3, 3), root_translation (3,) (offset-0 drawing frame), joints_3d (J, 3),
-    energy (data energy at ``sigma_eval`` of the chosen fit), per_start (list of dicts:
+    energy (data energy at ``sigma_eval`` plus the hinge term of the chosen fit), per_start (list of dicts:
     start index, initial and final energy, iterations, whether it returned to its start,
     whether it is a basin hop), timings (seconds), best_start."""
 
@@ -151,6 +155,13 @@ class _Problem:
         P = model.n_slots
         self.P = P
         self.n_params = 3 * P + 2
+        self.hinges = hinge_pairs(model, skeleton)
+
+    def hinge_energy(self, deltas) -> float:
+        """``hinge_weight`` × the backward fold of knees and elbows (radians, hinges.py)."""
+        if self.o.hinge_weight <= 0:
+            return 0.0
+        return self.o.hinge_weight * hinge_violation(deltas, self.hinges)
 
     # -- pose state --------------------------------------------------------------
     def evaluate(self, deltas, t, need_jac=False, occlusion=None, visibility=None):
@@ -405,7 +416,7 @@ class _Run:
         ev = self.ev
         if self.p.o.visibility and not self.vis:
             ev = self.p.evaluate(self.d, self.t, need_jac=False, visibility=True)
-        return float(self.p.data_energy(ev, self.p.o.sigma_eval))
+        return float(self.p.data_energy(ev, self.p.o.sigma_eval)) + self.p.hinge_energy(self.d)
 
     def settle(self):
         """Return to the start when the fit ended above it (at ``sigma_eval``, with
@@ -508,7 +519,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
         if opts.search_verify > 0:
             def energy(d, t):
                 ev = problem.evaluate(d, t, visibility=opts.visibility)
-                return float("inf") if ev is None else problem.data_energy(ev, opts.search_sigma)
+                if ev is None:
+                    return float("inf")
+                return problem.data_energy(ev, opts.search_sigma) + problem.hinge_energy(d)
 
         def search(d, t, verified=True, rolls_deg=opts.search_rolls_deg):
             return search_limbs(problem, d, t, field, *opts.search_dirs,
@@ -575,6 +588,12 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
                 for ch in chains:
                     (d, t), e_cur = least_energy(
                         [(d, t), (depth_flipped_limb(model, skeleton, d, ch), t)], energy, e_cur)
+            if opts.hop_hinge_flips and energy is not None:
+                # a knee or elbow folded backwards: its depth flips (the silhouette hardly
+                # changes) with the hinge term in the energy
+                for i in folded_hinges(d, problem.hinges):
+                    flips = hinge_flips(model, skeleton, d, problem.hinges, i)
+                    (d, t), e_cur = least_energy([(d, t)] + [(f, t) for f in flips], energy, e_cur)
             d, t = search(d, t, rolls_deg=(0.0,))
             hop = _Run(problem, d, t)
             hop.set_visibility(opts.visibility)

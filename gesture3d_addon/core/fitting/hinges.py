@@ -1,0 +1,119 @@
+"""Hinge sense of paired limbs: knees and elbows bend the way the rig's rest pose bends them.
+
+Rigs are built with a small pre-bend at knees and elbows (so IK knows which way to fold):
+the KayKit elbows 6°, knees 12°, ankles 54°, the Fox's legs 4–66°. An orthographic
+silhouette hardly tells a limb pointing toward the viewer from one pointing away, and of
+the depth choices of a two-bone chain some fold the joint backwards. On the benchmark's
+ground truth, every arm and leg joint bent more than 20° bends the rest pose's way (82 of
+82, measured with the least-twist convention below); the contour fit's results had 14 of
+47 backwards.
+
+The bend is measured without the bone's twist (which the silhouette does not tell): the
+expected hinge axis is the rest one carried by the parent's rotation and the *least-twist*
+swing from the bone's rest direction to its current direction in the parent's frame.
+
+Only left/right paired chains (``skeleton.mirror``) count: tails, necks and spines bend
+either way.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..rotations import rotation_between
+from .search import depth_flipped_limb, limb_chains, subtree_slots
+
+
+@dataclass
+class HingePairs:
+    """Consecutive bones ``(a, b)`` of paired limb chains whose rest pose bends at b's head.
+
+    upper, lower, parent : (K,) int bone indices (``parent`` of ``upper``; -1 for none)
+    rest_upper, rest_lower : (K, 3) unit rest directions
+    rest_axis : (K, 3) unit rest bend axis ``rest_upper × rest_lower``
+    """
+
+    upper: np.ndarray
+    lower: np.ndarray
+    parent: np.ndarray
+    rest_upper: np.ndarray
+    rest_lower: np.ndarray
+    rest_axis: np.ndarray
+
+    def __len__(self):
+        return len(self.upper)
+
+
+def hinge_pairs(model, skeleton, min_rest_bend_deg: float = 2.0) -> HingePairs:
+    """The hinge pairs of ``skeleton`` (see :class:`HingePairs`): bones of limb chains with
+    a mirror partner whose rest directions differ by at least ``min_rest_bend_deg``."""
+    pb = model.posing_bones
+    mirror = skeleton.mirror if skeleton.mirror is not None else -np.ones(skeleton.n_bones, int)
+    rest = skeleton.rest_tails - skeleton.rest_heads
+    rest = rest / np.maximum(np.linalg.norm(rest, axis=1, keepdims=True), 1e-12)
+    rows = []
+    for chain in limb_chains(model)[0]:
+        if mirror[pb[chain[0]]] < 0:
+            continue
+        for ka, kb in zip(chain[:-1], chain[1:]):
+            a, b = int(pb[ka]), int(pb[kb])
+            axis = np.cross(rest[a], rest[b])
+            if np.linalg.norm(axis) < np.sin(np.radians(min_rest_bend_deg)):
+                continue
+            rows.append((a, b, int(skeleton.parents[a]), rest[a], rest[b],
+                         axis / np.linalg.norm(axis)))
+    if not rows:
+        z = np.zeros((0, 3))
+        return HingePairs(np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), z, z, z)
+    a, b, p, ra, rb, ax = zip(*rows)
+    return HingePairs(np.array(a), np.array(b), np.array(p), np.array(ra), np.array(rb),
+                      np.array(ax))
+
+
+def signed_bends(deltas, pairs: HingePairs) -> np.ndarray:
+    """(K,) the signed bend angle at each hinge (radians), ``atan2((u_a × u_b) · axis,
+    u_a · u_b)`` with ``u`` the posed bone directions and ``axis`` the expected hinge axis
+    (the rest axis carried by the parent's rotation and the least-twist swing of the upper
+    bone): positive the rest pose's way, negative folded backwards.
+
+    deltas : (B, 3, 3) world-frame bone rotations (rest → posed)."""
+    out = np.zeros(len(pairs))
+    for i in range(len(pairs)):
+        a, b, p = pairs.upper[i], pairs.lower[i], pairs.parent[i]
+        Rp = deltas[p] if p >= 0 else np.eye(3)
+        ua = deltas[a] @ pairs.rest_upper[i]
+        ub = deltas[b] @ pairs.rest_lower[i]
+        swing = rotation_between(pairs.rest_upper[i], Rp.T @ ua)
+        axis = Rp @ (swing @ pairs.rest_axis[i])
+        out[i] = np.arctan2(np.cross(ua, ub) @ axis, ua @ ub)
+    return out
+
+
+def hinge_violation(deltas, pairs: HingePairs) -> float:
+    """Σ max(0, −bend) over the hinges (:func:`signed_bends`, radians): 0 when every knee
+    and elbow bends the rest pose's way, π/2 for one folded backwards at 90°."""
+    if len(pairs) == 0:
+        return 0.0
+    return float(np.maximum(-signed_bends(deltas, pairs), 0.0).sum())
+
+
+
+def folded_hinges(deltas, pairs: HingePairs) -> np.ndarray:
+    """Indices of the hinges folded backwards at ``deltas`` (:func:`signed_bends` < 0)."""
+    if len(pairs) == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.flatnonzero(signed_bends(deltas, pairs) < 0)
+
+
+def hinge_flips(model, skeleton, deltas, pairs: HingePairs, i: int) -> list:
+    """The depth flips that can unfold hinge ``i`` without moving the joints in 2D, each
+    (B, 3, 3) deltas: the lower bone alone, the upper bone alone, the upper bone and
+    everything below it, the lower bone and everything below it (each bone mirrored
+    through the picture plane, :func:`~.search.depth_flipped_limb`). The caller picks
+    with its energy."""
+    slot_of = {int(b): k for k, b in enumerate(model.posing_bones)}
+    ka, kb = slot_of[int(pairs.upper[i])], slot_of[int(pairs.lower[i])]
+    below = subtree_slots(model, kb).tolist()
+    return [depth_flipped_limb(model, skeleton, deltas, sel)
+            for sel in ([kb], [ka], [ka] + below, below)]

@@ -1,0 +1,183 @@
+"""Hinge sense (core/fitting/hinges.py): knees and elbows fold the way the rig's rest
+pre-bend says, measured without the upper bone's twist."""
+import numpy as np
+import pytest
+
+from conftest import KNIGHT
+from gesture3d_addon.core.fitting import build_skin_model
+from gesture3d_addon.core.fitting.hinges import hinge_pairs, hinge_violation, signed_bends
+from gesture3d_addon.core.kinematics import propagate_deltas
+from gesture3d_addon.core.rotations import axis_angle_to_matrix
+
+
+@pytest.fixture(scope="module")
+def knight():
+    import bpy
+    from gesture3d_addon.blender.character import find_armature, import_character, skeleton_from_armature
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    sk = skeleton_from_armature(find_armature(import_character(KNIGHT)))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return sk, build_skin_model(sk)
+
+
+def _subtree(sk, b):
+    out = [b]
+    for c in range(sk.n_bones):
+        p = sk.parents[c]
+        while p >= 0 and p not in out:
+            p = sk.parents[p]
+        if p >= 0 and c not in out:
+            out.append(c)
+    return out
+
+
+def _turned(sk, deltas, bone, rotvec):
+    """``deltas`` with ``bone``'s subtree turned by the world rotation vector (radians)."""
+    G = axis_angle_to_matrix(np.asarray(rotvec, float))
+    new = deltas.copy()
+    for b in _subtree(sk, bone):
+        new[b] = G @ deltas[b]
+    return propagate_deltas(sk, new)
+
+
+def _pair(sk, pairs, lower):
+    return int(np.flatnonzero(pairs.lower == sk.index(lower))[0])
+
+
+def test_hinges_are_the_paired_limb_joints_bent_in_the_rest_pose(knight):
+    sk, model = knight
+    pairs = hinge_pairs(model, sk)
+    names = {(sk.bone_names[a], sk.bone_names[b]) for a, b in zip(pairs.upper, pairs.lower)}
+    for side in ("l", "r"):
+        assert (f"upperleg.{side}", f"lowerleg.{side}") in names        # knee
+        assert (f"upperarm.{side}", f"lowerarm.{side}") in names        # elbow
+    # every hinge has its mirror partner; nothing of the torso or the head
+    for a, b in zip(pairs.upper, pairs.lower):
+        assert (sk.mirror[a], sk.mirror[b]) in set(zip(pairs.upper.tolist(), pairs.lower.tolist()))
+        assert not any(k in sk.bone_names[b] for k in ("spine", "chest", "head", "neck"))
+    # rest axes are unit and perpendicular to both rest directions
+    assert np.allclose(np.linalg.norm(pairs.rest_axis, axis=1), 1.0)
+    assert np.abs((pairs.rest_axis * pairs.rest_upper).sum(axis=1)).max() < 1e-9
+    assert np.abs((pairs.rest_axis * pairs.rest_lower).sum(axis=1)).max() < 1e-9
+
+
+def test_the_bind_pose_bends_every_hinge_the_rest_way(knight):
+    sk, model = knight
+    pairs = hinge_pairs(model, sk)
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    rest_angle = np.arccos(np.clip((pairs.rest_upper * pairs.rest_lower).sum(axis=1), -1, 1))
+    assert np.allclose(signed_bends(bind, pairs), rest_angle, atol=1e-9)
+    assert hinge_violation(bind, pairs) == 0.0
+
+
+def test_a_knee_folded_backwards_is_a_violation_of_its_angle(knight):
+    sk, model = knight
+    pairs = hinge_pairs(model, sk)
+    i = _pair(sk, pairs, "lowerleg.r")
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    rest_angle = signed_bends(bind, pairs)[i]
+    axis = pairs.rest_axis[i]
+    # bent further the rest way: a larger positive bend, no violation
+    deeper = _turned(sk, bind, sk.index("lowerleg.r"), axis * np.radians(50))
+    assert signed_bends(deeper, pairs)[i] == pytest.approx(rest_angle + np.radians(50), abs=1e-9)
+    assert hinge_violation(deeper, pairs) == 0.0
+    # folded 40 degrees the other way
+    back = _turned(sk, bind, sk.index("lowerleg.r"), -axis * (rest_angle + np.radians(40)))
+    assert signed_bends(back, pairs)[i] == pytest.approx(-np.radians(40), abs=1e-9)
+    assert hinge_violation(back, pairs) == pytest.approx(np.radians(40), abs=1e-9)
+
+
+def test_swinging_or_slightly_twisting_the_thigh_keeps_the_knee_sense(knight):
+    sk, model = knight
+    pairs = hinge_pairs(model, sk)
+    i = _pair(sk, pairs, "lowerleg.r")
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    knee = _turned(sk, bind, sk.index("lowerleg.r"), pairs.rest_axis[i] * np.radians(60))
+    bend = signed_bends(knee, pairs)[i]
+    thigh = sk.index("upperleg.r")
+    # the whole leg raised forward (a swing of the thigh, the shin following)
+    raised = _turned(sk, knee, thigh, [np.radians(70), 0.0, 0.0])
+    assert signed_bends(raised, pairs)[i] == pytest.approx(bend, abs=1e-6)
+    # the thigh twisted about its own axis: 40 degrees keeps the sense, 180 turns it backwards
+    up = pairs.rest_upper[i]
+    assert signed_bends(_turned(sk, knee, thigh, up * np.radians(40)), pairs)[i] > 0
+    assert signed_bends(_turned(sk, knee, thigh, up * np.pi), pairs)[i] < 0
+
+
+def test_hinge_flips_unfold_a_backward_knee_without_moving_it_in_2d(knight):
+    from gesture3d_addon.core.fitting.hinges import folded_hinges, hinge_flips
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    sk, model = knight
+    pairs = hinge_pairs(model, sk)
+    i = _pair(sk, pairs, "lowerleg.r")
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    back = _turned(sk, bind, sk.index("lowerleg.r"), -pairs.rest_axis[i] * np.radians(70))
+    assert list(folded_hinges(back, pairs)) == [i]
+    flips = hinge_flips(model, sk, back, pairs, i)
+    assert len(flips) == 4
+    heads0, _ = forward_kinematics(sk, back, np.zeros(3))
+    unfolded = 0
+    for f in flips:
+        heads, _ = forward_kinematics(sk, f, np.zeros(3))
+        # the picture (x, z) of every joint stays within 1% of the character's height
+        assert np.abs((heads - heads0)[:, [0, 2]]).max() < 0.01 * sk.height
+        unfolded += signed_bends(f, pairs)[i] > 0
+    assert unfolded >= 1
+
+
+def test_the_fit_unfolds_a_knee_its_start_folds_backwards(knight):
+    """The drawing has the right thigh turned toward the viewer and the knee bent 100° the
+    rest way (the shin far in depth); the start is the same pose with the shin mirrored through the picture plane (the
+    knee folded backwards: nearly the same silhouette). The fit ends with the knee bent
+    the rest way and the leg on the drawing. (On a clean synthetic render the occlusions
+    alone also tell the two apart; on the benchmark's drawings they often do not — the
+    hinge term took the fits' backward folds from 14 to 2 on the clean cases.)"""
+    from gesture3d_addon.core.fitting import fit_pose_to_drawing
+    from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+    from gesture3d_addon.core.fitting.search import depth_flipped_limb
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    from gesture3d_addon.core.skeleton import build_joint_graph
+    sk, model = knight
+    pairs = hinge_pairs(model, sk)
+    i = _pair(sk, pairs, "lowerleg.r")
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    thigh, shin = sk.index("upperleg.r"), sk.index("lowerleg.r")
+    truth = _turned(sk, bind, thigh, [np.radians(-20), 0.0, 0.0])       # thigh toward the viewer
+    truth = _turned(sk, truth, shin, pairs.rest_axis[i] * np.radians(90))  # shin back, far in depth
+    assert signed_bends(truth, pairs)[i] > np.radians(80)
+    slot = {int(b): k for k, b in enumerate(model.posing_bones)}
+    start = depth_flipped_limb(model, sk, truth, [slot[shin], slot[sk.index("foot.r")],
+                                                  slot[sk.index("toes.r")]])
+    assert signed_bends(start, pairs)[i] < 0
+    scale = 0.005
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    res = fit_pose_to_drawing(sk, build_joint_graph(sk), drawing, scale, [(start, np.zeros(3))])
+    assert signed_bends(res.deltas, pairs)[i] > 0
+    h_true, _ = forward_kinematics(sk, truth, np.zeros(3))
+    h_fit, _ = forward_kinematics(sk, res.deltas, res.root_translation)
+    foot = sk.index("foot.r")
+    err2d = np.linalg.norm((h_fit[foot] - h_true[foot])[[0, 2]]) / scale
+    assert err2d < 0.05 * drawing.diagonal()
+
+
+def test_the_fit_energy_charges_a_backward_fold_and_nothing_else(knight):
+    from gesture3d_addon.core.fitting import FitOptions
+    from gesture3d_addon.core.fitting.fit import _Problem, _Run
+    from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+    from gesture3d_addon.core.fitting.search import depth_flipped_limb
+    sk, model = knight
+    pairs = hinge_pairs(model, sk)
+    i = _pair(sk, pairs, "lowerleg.r")
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    truth = _turned(sk, bind, sk.index("lowerleg.r"), pairs.rest_axis[i] * np.radians(90))
+    slot = {int(b): k for k, b in enumerate(model.posing_bones)}
+    folded = depth_flipped_limb(model, sk, truth, [slot[sk.index("lowerleg.r")]])
+    assert hinge_violation(folded, pairs) > 0.5
+    scale = 0.005
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    opts = FitOptions()
+    problem = _Problem(sk, model, drawing, scale, opts)
+    for pose, violation in ((truth, 0.0), (folded, hinge_violation(folded, pairs))):
+        run = _Run(problem, pose, np.zeros(3))
+        data = problem.data_energy(problem.evaluate(pose, np.zeros(3)), opts.sigma_eval)
+        assert run.eval_energy() == pytest.approx(data + opts.hinge_weight * violation, abs=1e-12)
