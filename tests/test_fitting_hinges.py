@@ -44,6 +44,14 @@ def _pair(sk, pairs, lower):
     return int(np.flatnonzero(pairs.lower == sk.index(lower))[0])
 
 
+def _right_knee(knight):
+    """``(sk, model, pairs, i, bind)``: the Knight, its hinges, the right knee's index among
+    them and the bind pose's deltas."""
+    sk, model = knight
+    pairs = hinge_pairs(model, sk)
+    return sk, model, pairs, _pair(sk, pairs, "lowerleg.r"), np.tile(np.eye(3), (sk.n_bones, 1, 1))
+
+
 def test_hinges_are_the_paired_limb_joints_bent_in_the_rest_pose(knight):
     sk, model = knight
     pairs = hinge_pairs(model, sk)
@@ -71,10 +79,7 @@ def test_the_bind_pose_bends_every_hinge_the_rest_way(knight):
 
 
 def test_a_knee_folded_backwards_is_a_violation_of_its_angle(knight):
-    sk, model = knight
-    pairs = hinge_pairs(model, sk)
-    i = _pair(sk, pairs, "lowerleg.r")
-    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    sk, model, pairs, i, bind = _right_knee(knight)
     rest_angle = signed_bends(bind, pairs)[i]
     axis = pairs.rest_axis[i]
     # bent further the rest way: a larger positive bend, no violation
@@ -88,10 +93,7 @@ def test_a_knee_folded_backwards_is_a_violation_of_its_angle(knight):
 
 
 def test_swinging_or_slightly_twisting_the_thigh_keeps_the_knee_sense(knight):
-    sk, model = knight
-    pairs = hinge_pairs(model, sk)
-    i = _pair(sk, pairs, "lowerleg.r")
-    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    sk, model, pairs, i, bind = _right_knee(knight)
     knee = _turned(sk, bind, sk.index("lowerleg.r"), pairs.rest_axis[i] * np.radians(60))
     bend = signed_bends(knee, pairs)[i]
     thigh = sk.index("upperleg.r")
@@ -107,10 +109,7 @@ def test_swinging_or_slightly_twisting_the_thigh_keeps_the_knee_sense(knight):
 def test_hinge_flips_unfold_a_backward_knee_without_moving_it_in_2d(knight):
     from gesture3d_addon.core.fitting.hinges import folded_hinges, hinge_flips
     from gesture3d_addon.core.kinematics import forward_kinematics
-    sk, model = knight
-    pairs = hinge_pairs(model, sk)
-    i = _pair(sk, pairs, "lowerleg.r")
-    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    sk, model, pairs, i, bind = _right_knee(knight)
     back = _turned(sk, bind, sk.index("lowerleg.r"), -pairs.rest_axis[i] * np.radians(70))
     assert list(folded_hinges(back, pairs)) == [i]
     flips = hinge_flips(model, sk, back, pairs, i)
@@ -137,10 +136,7 @@ def test_the_fit_unfolds_a_knee_its_start_folds_backwards(knight):
     from gesture3d_addon.core.fitting.search import depth_flipped_limb
     from gesture3d_addon.core.kinematics import forward_kinematics
     from gesture3d_addon.core.skeleton import build_joint_graph
-    sk, model = knight
-    pairs = hinge_pairs(model, sk)
-    i = _pair(sk, pairs, "lowerleg.r")
-    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    sk, model, pairs, i, bind = _right_knee(knight)
     thigh, shin = sk.index("upperleg.r"), sk.index("lowerleg.r")
     truth = _turned(sk, bind, thigh, [np.radians(-20), 0.0, 0.0])       # thigh toward the viewer
     truth = _turned(sk, truth, shin, pairs.rest_axis[i] * np.radians(90))  # shin back, far in depth
@@ -165,10 +161,7 @@ def test_the_fit_energy_charges_a_backward_fold_and_nothing_else(knight):
     from gesture3d_addon.core.fitting.fit import _Problem, _Run
     from gesture3d_addon.core.fitting.mesh import render_contour_drawing
     from gesture3d_addon.core.fitting.search import depth_flipped_limb
-    sk, model = knight
-    pairs = hinge_pairs(model, sk)
-    i = _pair(sk, pairs, "lowerleg.r")
-    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    sk, model, pairs, i, bind = _right_knee(knight)
     truth = _turned(sk, bind, sk.index("lowerleg.r"), pairs.rest_axis[i] * np.radians(90))
     slot = {int(b): k for k, b in enumerate(model.posing_bones)}
     folded = depth_flipped_limb(model, sk, truth, [slot[sk.index("lowerleg.r")]])
