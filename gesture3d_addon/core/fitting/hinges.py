@@ -3,10 +3,11 @@
 Rigs are built with a small pre-bend at knees and elbows (so IK knows which way to fold):
 the KayKit elbows 6°, knees 12°, ankles 54°, the Fox's legs 4–66°. An orthographic
 silhouette hardly tells a limb pointing toward the viewer from one pointing away, and of
-the depth choices of a two-bone chain some fold the joint backwards. On the benchmark's
-ground truth, every arm and leg joint bent more than 20° bends the rest pose's way (82 of
-82, measured with the least-twist convention below); the contour fit's results had 14 of
-47 backwards.
+the depth choices of a two-bone chain some fold the joint backwards. On the benchmark's 31
+clean poses, every upper/lower arm and leg joint bent more than 20° bends the rest pose's
+way (82 of 82, measured with the least-twist convention below; 5 of all 250 hinge joints
+fold back, four of them the Fox's front paws); the contour fit without this term folded 14
+of 72 of those arm and leg joints backwards.
 
 The bend is measured without the bone's twist (which the silhouette does not tell): the
 expected hinge axis is the rest one carried by the parent's rotation and the *least-twist*
