@@ -89,6 +89,15 @@ Measured 2026-12-16, session 6 (same starts; clean PCK depth success):
       iterations): clean unchanged (0.837 / 0.834) -- a fold tells that a bone is wrong, not
       which. Adopted (0.02 + flips) for the poses an animator accepts, within the spread
       on every metric
+    with the hinge term (8ee7603): coarse_iterations=10: clean 0.826 0.796 0.26 (no time
+      saved that the shared box could show); search_dirs=(32, 10): clean 0.834, depth
+      0.727: neither adopted
+    model -> drawing correspondences from per-orientation nearest-sample tables instead of
+      the KD-tree (12 orientation bins, half-step cells, 3x3 cells and stroke neighbours
+      searched): 95-99% of the residuals identical, energies 0.0005-0.002 higher, and the
+      query cost 4.6 ms against the KD-tree's 2.0 ms: dropped
+    fit from the truth, perturbed: noisy 0.998, proportions 0.948, extra strokes 1.000,
+      occluded 0.877 -- only the occluded drawings' energy pulls away from the truth
 """
 
 import argparse
