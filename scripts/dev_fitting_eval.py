@@ -98,6 +98,10 @@ Measured 2026-12-16, session 6 (same starts; clean PCK depth success):
       query cost 4.6 ms against the KD-tree's 2.0 ms: dropped
     fit from the truth, perturbed: noisy 0.998, proportions 0.948, extra strokes 1.000,
       occluded 0.877 -- only the occluded drawings' energy pulls away from the truth
+    a retry when the best energy stays above 0.09 (the clean failures end at 0.10-0.39, the
+      successes at 0.02-0.07): four more bind starts (yaw -75/-20/20/75) searched and fitted
+      before the hops: clean 0.832 0.780 0.32, perturbed/2 0.812 0.716 0.23 (without:
+      0.830 0.807 0.26 / 0.813 0.733 0.23), fit median 8.0 -> 9.5 s: not adopted
 """
 
 import argparse
