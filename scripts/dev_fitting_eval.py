@@ -102,6 +102,9 @@ Measured 2026-12-16, session 6 (same starts; clean PCK depth success):
       successes at 0.02-0.07): four more bind starts (yaw -75/-20/20/75) searched and fitted
       before the hops: clean 0.832 0.780 0.32, perturbed/2 0.812 0.716 0.23 (without:
       0.830 0.807 0.26 / 0.813 0.733 0.23), fit median 8.0 -> 9.5 s: not adopted
+    fewer starts for speed: --yaws=0 (the pipeline's start and the bind pose facing the
+      viewer): clean 0.746 0.744 0.13 in 5.6 s; with hop_rounds=1 as well 0.740 0.736 0.13
+      in 4.2 s -- the turned bind starts carry a tenth of clean PCK
 """
 
 import argparse
