@@ -1,4 +1,4 @@
-"""Hinge sense of paired limbs: knees and elbows bend the way the rig's rest pose bends them.
+"""Hinge sense of paired limbs: knees, elbows and ankles bend the way the rig's rest pose does.
 
 Rigs are built with a small pre-bend at knees and elbows (so IK knows which way to fold):
 the KayKit elbows 6°, knees 12°, ankles 54°, the Fox's legs 4–66°. An orthographic
@@ -97,7 +97,6 @@ def hinge_violation(deltas, pairs: HingePairs) -> float:
     if len(pairs) == 0:
         return 0.0
     return float(np.maximum(-signed_bends(deltas, pairs), 0.0).sum())
-
 
 
 def folded_hinges(deltas, pairs: HingePairs) -> np.ndarray:
