@@ -105,6 +105,11 @@ Measured 2026-12-16, session 6 (same starts; clean PCK depth success):
     fewer starts for speed: --yaws=0 (the pipeline's start and the bind pose facing the
       viewer): clean 0.746 0.744 0.13 in 5.6 s; with hop_rounds=1 as well 0.740 0.736 0.13
       in 4.2 s -- the turned bind starts carry a tenth of clean PCK
+    the limb search scoring the knee/elbow fold of each (first, second bone) candidate
+      (score per radian folded back): 1.0: clean 0.837 0.810 0.26, perturbed (both halves,
+      --first 0/1 --every 2) PCK 0.749 depth 0.733 success 0.16; 3.0: clean 0.828 0.802
+      0.26 (with the hinge term alone: clean 0.830 0.807 0.26, perturbed 0.748 0.747 0.18):
+      not adopted
 """
 
 import argparse
@@ -177,6 +182,7 @@ def main():
     ap.add_argument("--json", default="")
     ap.add_argument("--yaws", default="-60,-30,0,30,60")
     ap.add_argument("--every", type=int, default=1, help="take every n-th case")
+    ap.add_argument("--first", type=int, default=0, help="... starting from this one")
     ap.add_argument("--save", default="", help="pickle every fit (deltas, t, joints) to this folder")
     ap.add_argument("-v", action="store_true")
     a = ap.parse_args()
@@ -184,7 +190,7 @@ def main():
     man = manifest()
     rows0, rows1, per_char = [], [], {}
     times = []
-    case_list = cases(None if a.pert == "all" else a.pert, a.filter)[::a.every]
+    case_list = cases(None if a.pert == "all" else a.pert, a.filter)[a.first::a.every]
     for case in case_list:
         c = json.load(open(case))
         name = os.path.basename(case)[:-5]
