@@ -110,6 +110,10 @@ Measured 2026-12-16, session 6 (same starts; clean PCK depth success):
       --first 0/1 --every 2) PCK 0.749 depth 0.733 success 0.16; 3.0: clean 0.828 0.802
       0.26 (with the hinge term alone: clean 0.830 0.807 0.26, perturbed 0.748 0.747 0.18):
       not adopted
+    two limbs grafted at once from one donor fit (every pair of limbs that differ from the
+      current ones), after the single-limb grafts: clean and perturbed/2 identical to the
+      last digit (0.830 0.807 0.26 / 0.813 0.733 0.23), fit median 8.0 -> 11.2 s: no fit
+      or searched start carries a better pair of limbs; not adopted
 """
 
 import argparse
