@@ -31,6 +31,7 @@ class HingePairs:
     """Consecutive bones ``(a, b)`` of paired limb chains whose rest pose bends at b's head.
 
     upper, lower, parent : (K,) int bone indices (``parent`` of ``upper``; -1 for none)
+    upper_slot, lower_slot : (K,) int the posing slots of ``upper`` and ``lower``
     rest_upper, rest_lower : (K, 3) unit rest directions
     rest_axis : (K, 3) unit rest bend axis ``rest_upper × rest_lower``
     """
@@ -38,6 +39,8 @@ class HingePairs:
     upper: np.ndarray
     lower: np.ndarray
     parent: np.ndarray
+    upper_slot: np.ndarray
+    lower_slot: np.ndarray
     rest_upper: np.ndarray
     rest_lower: np.ndarray
     rest_axis: np.ndarray
@@ -62,14 +65,14 @@ def hinge_pairs(model, skeleton, min_rest_bend_deg: float = 2.0) -> HingePairs:
             axis = np.cross(rest[a], rest[b])
             if np.linalg.norm(axis) < np.sin(np.radians(min_rest_bend_deg)):
                 continue
-            rows.append((a, b, int(skeleton.parents[a]), rest[a], rest[b],
+            rows.append((a, b, int(skeleton.parents[a]), ka, kb, rest[a], rest[b],
                          axis / np.linalg.norm(axis)))
     if not rows:
-        z = np.zeros((0, 3))
-        return HingePairs(np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), z, z, z)
-    a, b, p, ra, rb, ax = zip(*rows)
-    return HingePairs(np.array(a), np.array(b), np.array(p), np.array(ra), np.array(rb),
-                      np.array(ax))
+        i, z = np.zeros(0, int), np.zeros((0, 3))
+        return HingePairs(i, i, i, i, i, z, z, z)
+    a, b, p, ka, kb, ra, rb, ax = zip(*rows)
+    return HingePairs(np.array(a), np.array(b), np.array(p), np.array(ka), np.array(kb),
+                      np.array(ra), np.array(rb), np.array(ax))
 
 
 def signed_bends(deltas, pairs: HingePairs) -> np.ndarray:
@@ -112,8 +115,7 @@ def hinge_flips(model, skeleton, deltas, pairs: HingePairs, i: int) -> list:
     everything below it, the lower bone and everything below it (each bone mirrored
     through the picture plane, :func:`~.search.depth_flipped_limb`). The caller picks
     with its energy."""
-    slot_of = {int(b): k for k, b in enumerate(model.posing_bones)}
-    ka, kb = slot_of[int(pairs.upper[i])], slot_of[int(pairs.lower[i])]
+    ka, kb = int(pairs.upper_slot[i]), int(pairs.lower_slot[i])
     below = subtree_slots(model, kb).tolist()
     return [depth_flipped_limb(model, skeleton, deltas, sel)
             for sel in ([kb], [ka], [ka] + below, below)]
