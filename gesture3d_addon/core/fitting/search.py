@@ -237,6 +237,96 @@ def subtree_slots(model, k):
     return np.flatnonzero(model.subtree[k] > 0)
 
 
+def _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid, dirs, turn_cost,
+                     depth_cost, beam, n_verify, visibility, two_sided, free=None):
+    """The limb search's best ``n_verify`` proposals for chain ``ch`` (slots) at the posed
+    mesh ``posed (V, 3)``: ``[(g1 (3, 3), g2 (3, 3) or None), ...]``, best first, only those
+    scoring better than the current directions (the :func:`_turn_chain` arguments).
+
+    free : another :class:`_Part` whose contour and triangles are left out of the rest of
+        the body too (a partner limb searched jointly), or None."""
+    from .mesh import contour_samples, project
+
+    m, sk, s, H = problem.m, problem.sk, problem.s, problem.H
+    q, q_w, qlo, cell, shape = grid
+    dirs1, dirs2 = dirs
+    pb = m.posing_bones
+    cov = None
+    occ = None
+    if visibility:
+        mask = part.tri_mask if free is None else part.tri_mask | free.tri_mask
+        rest_tris = m.triangles[~mask]
+        p2 = project(posed, s)
+        occ = (OcclusionMap(p2, posed[:, 1], rest_tris, H / problem.o.vis_pixels),
+               problem.o.vis_tol * m.height)
+    if two_sided:
+        pts, _, va, vb, _, _ = contour_samples(m, posed, s, problem.step)
+        in_part = np.zeros(len(m.vertices), dtype=bool)
+        in_part[part.verts] = True
+        if free is not None:
+            in_part[free.verts] = True
+        rest = ~(in_part[va] & in_part[vb])
+        if rest.any():
+            d_rest, _ = cKDTree(pts[rest]).query(q)
+        else:
+            d_rest = np.full(len(q), np.inf)
+        un = d_rest > tau
+        cov = (q[un], q_w[un], qlo, cell, shape)
+    Y = posed[part.verts]                                   # (n, 3)
+    k1 = ch[0]
+    h1 = heads[k1]
+    # direction of bone 1: to the next chain joint if any, else its own tail axis
+    if len(ch) >= 2:
+        k2 = ch[1]
+        d1 = heads[k2] - h1
+    else:
+        k2 = None
+        d1 = R[k1] @ (sk.rest_tails[pb[k1]] - sk.rest_heads[pb[k1]])
+    if np.linalg.norm(d1) < 1e-9:
+        return []
+    d1 = d1 / np.linalg.norm(d1)
+    cand1 = np.vstack([d1, dirs1])
+    G1 = rotations_between(d1, cand1)                       # (C1, 3, 3)
+    ang1 = np.arccos(np.clip(cand1 @ d1, -1, 1)) + depth_cost / max(turn_cost, 1e-9) * np.abs(cand1[:, 1] - d1[1])
+    Z1 = np.matmul((Y - h1)[None], G1.transpose(0, 2, 1)) + h1  # (C1, n, 3)
+    if k2 is not None and 0 < beam < len(G1):
+        # first bone alone (the rest of the chain following rigidly), then the second
+        # bone only below the ``beam`` best first-bone directions (and the current one)
+        sc1, _ = _part_scores(part, Z1, s, field, tau, coverage=cov, occlusion=occ)
+        keep = np.unique(np.concatenate([[0], np.argsort(sc1 + turn_cost * ang1)[:beam]]))
+        G1, Z1, ang1 = G1[keep], Z1[keep], ang1[keep]
+    if k2 is not None:
+        in2 = np.isin(part.vslot, subtree_slots(m, k2))
+        if len(ch) >= 3:
+            d2 = heads[ch[2]] - heads[k2]
+        else:
+            d2 = R[k2] @ (sk.rest_tails[pb[k2]] - sk.rest_heads[pb[k2]])
+        d2 = d2 / max(np.linalg.norm(d2), 1e-12)
+        h2 = np.einsum("cij,j->ci", G1, heads[k2] - h1) + h1  # (C1, 3)
+        d2c = np.einsum("cij,j->ci", G1, d2)                  # (C1, 3)
+        cand2 = [np.vstack([d2c[c], dirs2]) for c in range(len(G1))]
+        G2s = np.stack([rotations_between(d2c[c], cand2[c]) for c in range(len(G1))])
+        C1, C2 = G2s.shape[:2]
+        Z = np.repeat(Z1[:, None], C2, axis=1)                   # (C1, C2, n, 3)
+        local = Z1[:, in2] - h2[:, None, :]                        # (C1, n2, 3)
+        Z[:, :, in2] = np.matmul(local[:, None], G2s.transpose(0, 1, 3, 2)) + h2[:, None, None, :]
+        scores, _ = _part_scores(part, Z.reshape(C1 * C2, -1, 3), s, field, tau, coverage=cov,
+                                 occlusion=occ)
+        scores = scores.reshape(C1, C2)
+        c2d = np.stack(cand2)                                      # (C1, C2, 3)
+        ang2 = np.arccos(np.clip(np.einsum("abi,ai->ab", c2d, d2c), -1, 1))
+        ang2 = ang2 + depth_cost / max(turn_cost, 1e-9) * np.abs(c2d[..., 1] - d2c[:, None, 1])
+        scores = scores + turn_cost * (ang1[:, None] + ang2)
+        order = np.argsort(scores, axis=None)[:n_verify]
+        picks = [(G1[c1], G2s[c1, c2]) for c1, c2 in zip(*np.unravel_index(order, scores.shape))
+                 if scores[c1, c2] < scores[0, 0] - 1e-6]
+    else:
+        sc, _ = _part_scores(part, Z1, s, field, tau, coverage=cov, occlusion=occ)
+        sc = sc + turn_cost * ang1
+        picks = [(G1[c1], None) for c1 in np.argsort(sc)[:n_verify] if sc[c1] < sc[0] - 1e-6]
+    return picks
+
+
 def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
                  two_sided=True, translate=True, turn_cost=0.5, passes=2, depth_cost=0.0,
                  rolls_deg=(-90, -60, -30, 0, 30, 60, 90), max_edges=400, visibility=True,
@@ -312,84 +402,15 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         R, T, heads = slot_transforms(m, sk, deltas, t)
         posed = skin(m, R, T)
 
-    dirs1 = fibonacci_sphere(n_dir1)
-    dirs2 = fibonacci_sphere(n_dir2)
-    pb = m.posing_bones
-    from .mesh import contour_samples
+    grid = (q, q_w, qlo, cell, shape)
+    dirs = (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
     for ch in chains * passes:
         part = parts[ch[0]]
         if len(part.verts) == 0:
             continue
-        cov = None
-        occ = None
-        if visibility:
-            rest_tris = m.triangles[~part.tri_mask]
-            p2 = project(posed, s)
-            occ = (OcclusionMap(p2, posed[:, 1], rest_tris, H / problem.o.vis_pixels),
-                   problem.o.vis_tol * m.height)
-        if two_sided:
-            pts, _, va, vb, _, _ = contour_samples(m, posed, s, problem.step)
-            in_part = np.zeros(len(m.vertices), dtype=bool)
-            in_part[part.verts] = True
-            rest = ~(in_part[va] & in_part[vb])
-            if rest.any():
-                d_rest, _ = cKDTree(pts[rest]).query(q)
-            else:
-                d_rest = np.full(len(q), np.inf)
-            un = d_rest > tau
-            cov = (q[un], q_w[un], qlo, cell, shape)
-        Y = posed[part.verts]                                   # (n, 3)
-        k1 = ch[0]
-        h1 = heads[k1]
-        # direction of bone 1: to the next chain joint if any, else its own tail axis
-        if len(ch) >= 2:
-            k2 = ch[1]
-            d1 = heads[k2] - h1
-        else:
-            k2 = None
-            d1 = R[k1] @ (sk.rest_tails[pb[k1]] - sk.rest_heads[pb[k1]])
-        if np.linalg.norm(d1) < 1e-9:
-            continue
-        d1 = d1 / np.linalg.norm(d1)
-        cand1 = np.vstack([d1, dirs1])
-        G1 = rotations_between(d1, cand1)                       # (C1, 3, 3)
-        ang1 = np.arccos(np.clip(cand1 @ d1, -1, 1)) + depth_cost / max(turn_cost, 1e-9) * np.abs(cand1[:, 1] - d1[1])
-        Z1 = np.matmul((Y - h1)[None], G1.transpose(0, 2, 1)) + h1  # (C1, n, 3)
-        if k2 is not None and 0 < beam < len(G1):
-            # first bone alone (the rest of the chain following rigidly), then the second
-            # bone only below the ``beam`` best first-bone directions (and the current one)
-            sc1, _ = _part_scores(part, Z1, s, field, tau, coverage=cov, occlusion=occ)
-            keep = np.unique(np.concatenate([[0], np.argsort(sc1 + turn_cost * ang1)[:beam]]))
-            G1, Z1, ang1 = G1[keep], Z1[keep], ang1[keep]
-        if k2 is not None:
-            in2 = np.isin(part.vslot, subtree_slots(m, k2))
-            if len(ch) >= 3:
-                d2 = heads[ch[2]] - heads[k2]
-            else:
-                d2 = R[k2] @ (sk.rest_tails[pb[k2]] - sk.rest_heads[pb[k2]])
-            d2 = d2 / max(np.linalg.norm(d2), 1e-12)
-            h2 = np.einsum("cij,j->ci", G1, heads[k2] - h1) + h1  # (C1, 3)
-            d2c = np.einsum("cij,j->ci", G1, d2)                  # (C1, 3)
-            cand2 = [np.vstack([d2c[c], dirs2]) for c in range(len(G1))]
-            G2s = np.stack([rotations_between(d2c[c], cand2[c]) for c in range(len(G1))])
-            C1, C2 = G2s.shape[:2]
-            Z = np.repeat(Z1[:, None], C2, axis=1)                   # (C1, C2, n, 3)
-            local = Z1[:, in2] - h2[:, None, :]                        # (C1, n2, 3)
-            Z[:, :, in2] = np.matmul(local[:, None], G2s.transpose(0, 1, 3, 2)) + h2[:, None, None, :]
-            scores, _ = _part_scores(part, Z.reshape(C1 * C2, -1, 3), s, field, tau, coverage=cov,
-                                     occlusion=occ)
-            scores = scores.reshape(C1, C2)
-            c2d = np.stack(cand2)                                      # (C1, C2, 3)
-            ang2 = np.arccos(np.clip(np.einsum("abi,ai->ab", c2d, d2c), -1, 1))
-            ang2 = ang2 + depth_cost / max(turn_cost, 1e-9) * np.abs(c2d[..., 1] - d2c[:, None, 1])
-            scores = scores + turn_cost * (ang1[:, None] + ang2)
-            order = np.argsort(scores, axis=None)[:n_verify]
-            picks = [(G1[c1], G2s[c1, c2]) for c1, c2 in zip(*np.unravel_index(order, scores.shape))
-                     if scores[c1, c2] < scores[0, 0] - 1e-6]
-        else:
-            sc, _ = _part_scores(part, Z1, s, field, tau, coverage=cov, occlusion=occ)
-            sc = sc + turn_cost * ang1
-            picks = [(G1[c1], None) for c1 in np.argsort(sc)[:n_verify] if sc[c1] < sc[0] - 1e-6]
+        picks = _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid, dirs,
+                                 turn_cost, depth_cost, beam, n_verify, visibility, two_sided)
+        k1, k2 = ch[0], (ch[1] if len(ch) >= 2 else None)
         if not picks:
             continue
         if energy is None:
