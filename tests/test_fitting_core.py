@@ -384,3 +384,36 @@ def test_turned_body_turns_every_posing_bone_about_the_root_head(knight_skeleton
     assert np.allclose(h1[root], h0[root], atol=1e-12)
     # every posing bone's tail turns about the root head
     assert np.allclose(t1[pb] - h1[root], (t0[pb] - h0[root]) @ G.T, atol=1e-9)
+
+
+def test_paired_limb_search_puts_swapped_arms_back_and_never_raises_the_energy(knight_skeleton):
+    """Both arms start on each other's directions (a left/right mix-up); searched as a pair
+    (each arm's proposals scored with both arms left out of the rest of the body) they come
+    back onto their own strokes, and the result's energy is never above the start's."""
+    from gesture3d_addon.core.fitting.fit import _Problem, skin_model_for
+    from gesture3d_addon.core.fitting.search import (DistanceField, mirror_chain_pairs,
+                                                     search_limb_pairs, swapped_limbs)
+    sk, g = knight_skeleton
+    scale = 0.005
+    model = skin_model_for(sk)
+    truth = _random_pose(sk, np.random.default_rng(5), 0.3)
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    H = drawing.diagonal()
+    problem = _Problem(sk, model, drawing, scale, FitOptions())
+
+    def energy(d, t):
+        return problem.data_energy(problem.evaluate(d, t, visibility=True), 0.03)
+
+    pairs = mirror_chain_pairs(model, sk)
+    arms = [p for p in pairs if sk.bone_names[model.posing_bones[p[0][0]]].startswith("upperarm")]
+    start = swapped_limbs(model, sk, truth, arms)
+    field = DistanceField(drawing)
+    d, t = search_limb_pairs(problem, start, np.zeros(3), field, arms, energy, n_keep=4,
+                             n_dir1=48, n_dir2=14)
+    assert energy(d, t) <= energy(start, np.zeros(3)) + 1e-12
+    j_true = joint_positions(sk, g, truth, np.zeros(3))
+    err = lambda D: np.linalg.norm((joint_positions(sk, g, D, np.zeros(3)) - j_true)[:, [0, 2]],  # noqa: E731
+                                   axis=1) / scale / H
+    hands = [j for j, n in enumerate(g.names) if n.split(":")[0] in ("wrist.l", "wrist.r", "hand.l", "hand.r")]
+    assert err(start)[hands].max() > 0.05               # the swap moved the hands off their strokes
+    assert err(d)[hands].max() < 0.03, dict(zip(g.names, err(d).round(3)))

@@ -87,6 +87,8 @@ class FitOptions:
     hinge_weight: float = 0.02          # energy per radian a knee/elbow folds against the rest pre-bend
                                         # (hinges.py); in the energy that ranks and checks, not in LM steps
     hop_hinge_flips: bool = True        # basin hop: each backward-folded hinge offered its depth flips
+    hop_pair_search: int = 4            # basin hop: left/right limbs searched together, this many
+                                        # proposals each (0: off; search.search_limb_pairs)
 
 
 @dataclass
@@ -494,8 +496,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     energy-checked and the plain search); every start runs ``coarse_iterations`` LM
     iterations; the ``keep_starts`` best (by the data energy at ``sigma_eval``) continue to
     ``iterations``; a run that ends above its start returns to it. Then ``hop_rounds``
-    basin hops from the best: swaps and depth flips checked with the energy, the limb
-    search, a full refit, kept while it lowers the energy. The lowest energy wins.
+    basin hops from the best: limb grafts, swaps and depth flips checked with the energy,
+    left and right limbs searched together, the limb search, a full refit, kept while it
+    lowers the energy. The lowest energy wins.
     """
     t0 = time.perf_counter()
     if options is None:
@@ -511,8 +514,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     t1 = time.perf_counter()
     starts = [(np.asarray(d, float), np.asarray(t, float)) for d, t in initial_poses]
     from .search import (DistanceField, depth_flipped_limb, grafted_limbs, least_energy,
-                         limb_chains, limb_directions, mirror_chain_pairs, search_limbs,
-                         swapped_limbs)
+                         limb_chains, limb_directions, mirror_chain_pairs, search_limb_pairs,
+                         search_limbs, swapped_limbs)
     field = energy = None
     if opts.search != "none":
         field = DistanceField(drawing)
@@ -594,6 +597,16 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
                 for i in folded_hinges(d, problem.hinges):
                     flips = hinge_flips(model, skeleton, d, problem.hinges, i)
                     (d, t), e_cur = least_energy([(d, t)] + [(f, t) for f in flips], energy, e_cur)
+            if opts.hop_pair_search > 0 and energy is not None:
+                # left and right limbs searched together: either may take the strokes
+                # the other covers now
+                d, t = search_limb_pairs(problem, d, t, field, mirror_chain_pairs(model, skeleton),
+                                         energy, n_keep=opts.hop_pair_search,
+                                         n_dir1=opts.search_dirs[0], n_dir2=opts.search_dirs[1],
+                                         turn_cost=opts.search_turn_cost,
+                                         depth_cost=opts.search_depth_cost,
+                                         max_edges=opts.search_max_edges,
+                                         visibility=opts.search_visibility, beam=opts.search_beam)
             d, t = search(d, t, rolls_deg=(0.0,))
             hop = _Run(problem, d, t)
             hop.set_visibility(opts.visibility)

@@ -237,6 +237,38 @@ def subtree_slots(model, k):
     return np.flatnonzero(model.subtree[k] > 0)
 
 
+def _search_parts(problem, max_edges):
+    """``(chains, parts, torso_part)`` of the limb search, cached on ``problem``: the limb
+    chains, a :class:`_Part` per chain (keyed by its first slot) and the torso's."""
+    m = problem.m
+    if getattr(problem, "_search_cache_key", None) != max_edges:
+        problem._search_cache_key = max_edges
+        dominant = np.argmax(m.weights, axis=1)
+        dominant[dominant == m.n_slots] = -1
+        chains, _ = limb_chains(m)
+        limb_slots = set()
+        for ch in chains:
+            limb_slots.update(subtree_slots(m, ch[0]).tolist())
+        torso = [k for k in range(m.n_slots) if k not in limb_slots]
+        parts = {}
+        for ch in chains:
+            parts[ch[0]] = _Part(m, subtree_slots(m, ch[0]), dominant, max_edges)
+        problem._search_cache = (chains, parts, _Part(m, torso + [-1], dominant, max_edges))
+    return problem._search_cache
+
+
+def _coverage_grid(problem, tau):
+    """``(q (N, 2), weights (N,), lower corner (2,), cell, (rows, cols))``: the drawing
+    samples and the raster the search's coverage term counts them on (cells of tau/2)."""
+    q = problem.q
+    q_w = np.full(len(q), problem.step / tau)
+    cell = tau / 2
+    qlo = q.min(axis=0) - 2 * tau
+    shape = (int(np.ceil((q[:, 1].max() + 2 * tau - qlo[1]) / cell)) + 1,
+             int(np.ceil((q[:, 0].max() + 2 * tau - qlo[0]) / cell)) + 1)
+    return q, q_w, qlo, cell, shape
+
+
 def _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid, dirs, turn_cost,
                      depth_cost, beam, n_verify, visibility, two_sided, free=None):
     """The limb search's best ``n_verify`` proposals for chain ``ch`` (slots) at the posed
@@ -347,31 +379,13 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
     m, sk, s = problem.m, problem.sk, problem.s
     H = problem.H
     tau = tau_frac * H
-    if getattr(problem, "_search_cache_key", None) != max_edges:
-        problem._search_cache_key = max_edges
-        dominant = np.argmax(m.weights, axis=1)
-        dominant[dominant == m.n_slots] = -1
-        chains, _ = limb_chains(m)
-        limb_slots = set()
-        for ch in chains:
-            limb_slots.update(subtree_slots(m, ch[0]).tolist())
-        torso = [k for k in range(m.n_slots) if k not in limb_slots]
-        parts = {}
-        for ch in chains:
-            parts[ch[0]] = _Part(m, subtree_slots(m, ch[0]), dominant, max_edges)
-        problem._search_cache = (chains, parts, _Part(m, torso + [-1], dominant, max_edges))
-    chains, parts, torso_part = problem._search_cache
+    chains, parts, torso_part = _search_parts(problem, max_edges)
     deltas = np.array(deltas, float)
     t = np.array(t, float)
     e_cur = None                     # energy of the current pose, once computed
 
     # Torso placement: 2D translation grid, two-sided score against all drawing samples.
-    q = problem.q
-    q_w = np.full(len(q), problem.step / tau)
-    cell = tau / 2
-    qlo = q.min(axis=0) - 2 * tau
-    shape = (int(np.ceil((q[:, 1].max() + 2 * tau - qlo[1]) / cell)) + 1,
-             int(np.ceil((q[:, 0].max() + 2 * tau - qlo[0]) / cell)) + 1)
+    grid = _coverage_grid(problem, tau)
     R, T, heads = slot_transforms(m, sk, deltas, t)
     posed = skin(m, R, T)
     if translate and len(torso_part.verts):
@@ -385,7 +399,7 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
             G = axis_angle_to_matrix(np.array([0.0, roll, 0.0]))
             Yr = (Y - h0) @ G.T + h0
             sc, _ = _part_scores(torso_part, Yr[None] + shifts[:, None, :], s, field, tau,
-                                 coverage=(q, q_w, qlo, cell, shape))
+                                 coverage=grid)
             sc = sc + shift_cost + turn_cost * abs(roll)
             cands += [(float(sc[i]), roll, int(i)) for i in np.argsort(sc)[:n_verify]]
         cands.sort(key=lambda c: c[0])
@@ -402,7 +416,6 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         R, T, heads = slot_transforms(m, sk, deltas, t)
         posed = skin(m, R, T)
 
-    grid = (q, q_w, qlo, cell, shape)
     dirs = (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
     for ch in chains * passes:
         part = parts[ch[0]]
@@ -420,6 +433,53 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
             (deltas, _), e_cur = least_energy([(deltas, t)] + proposals, energy, e_cur)
         R, T, heads = slot_transforms(m, sk, deltas, t)
         posed = skin(m, R, T)
+    return deltas, t
+
+
+def search_limb_pairs(problem, deltas, t, field, pairs, energy, n_keep=4, n_dir1=48, n_dir2=14,
+                      tau_frac=0.05, turn_cost=0.5, depth_cost=0.0, max_edges=100000,
+                      visibility=True, beam=8):
+    """Mirror-paired limbs searched together (the terminal assignment of two limbs): each
+    limb's ``n_keep`` best proposals are scored with *both* limbs left out of the rest of
+    the body, so either may take strokes the other covers now, and every combination
+    (each limb kept or moved) is checked with ``energy``; the least is kept, the current
+    pose included. Returns ``(deltas, t)``.
+
+    In the one-limb search a stroke the partner covers earns nothing (only drawing samples
+    the rest of the body leaves unexplained count), so a limb is not drawn onto it; here
+    both limbs are free at once.
+
+    pairs : ``[(chain_a, chain_b), ...]`` (:func:`mirror_chain_pairs`)"""
+    from .mesh import skin, slot_transforms
+
+    m, sk, s = problem.m, problem.sk, problem.s
+    tau = tau_frac * problem.H
+    _, parts, _ = _search_parts(problem, max_edges)
+    grid = _coverage_grid(problem, tau)
+    dirs = (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
+    deltas = np.array(deltas, float)
+    e_cur = None
+    for ch_a, ch_b in pairs:
+        part_a, part_b = parts[ch_a[0]], parts[ch_b[0]]
+        if len(part_a.verts) == 0 or len(part_b.verts) == 0:
+            continue
+        R, T, heads = slot_transforms(m, sk, deltas, t)
+        posed = skin(m, R, T)
+        picks = [[None] + _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid,
+                                           dirs, turn_cost, depth_cost, beam, n_keep,
+                                           visibility, True, free=other)
+                 for part, ch, other in ((part_a, ch_a, part_b), (part_b, ch_b, part_a))]
+        poses = [(deltas, t)]
+        for pa in picks[0]:
+            for pb in picks[1]:
+                if pa is None and pb is None:
+                    continue
+                d = deltas
+                for ch, pk in ((ch_a, pa), (ch_b, pb)):
+                    if pk is not None:
+                        d = _turn_chain(m, sk, d, ch[0], ch[1] if len(ch) >= 2 else None, *pk)
+                poses.append((d, t))
+        (deltas, t), e_cur = least_energy(poses, energy, e_cur)
     return deltas, t
 
 
