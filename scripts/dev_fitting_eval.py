@@ -114,6 +114,23 @@ Measured 2026-12-16, session 6 (same starts; clean PCK depth success):
       current ones), after the single-limb grafts: clean and perturbed/2 identical to the
       last digit (0.830 0.807 0.26 / 0.813 0.733 0.23), fit median 8.0 -> 11.2 s: no fit
       or searched start carries a better pair of limbs; not adopted
+Measured 2026-12-16, session 7 (same starts; clean PCK depth success; the baseline is
+session 6's 0.830 0.807 0.26, perturbed/2 --first 0 0.813 0.733 0.23):
+
+    side of paired limbs (the truth never puts an arm or leg joint past its partner along
+      the left-right axis the parent carries: smallest separation +0.22 chain lengths; the
+      fits crossed a pair in 11 of 31 clean cases), crossing_weight per chain length in the
+      ranking energy, hops offering swaps and depth flips as before: 0.05: clean 0.820
+      0.799 0.29; 0.2: 0.823 0.807 0.29 (uncrossed 9 of 11, but 4 cases better and 7 worse:
+      the uncrossed fits put the limbs elsewhere in 2D): not adopted, code removed
+    left and right limbs searched together in each hop (search_limb_pairs, the best 4
+      proposals of each scored with both left out of the body, 24 combinations checked):
+      clean 0.836 0.802 0.26 (barbarian_death 0.67 -> 0.71, barbarian_pickup 0.76 -> 0.86,
+      fox_run_f006 0.82 -> 0.86, none worse), perturbed/2 0.815 0.733 0.23, the other half
+      (--first 1) 0.683 (+0.001: fox_walk_f014_occluded 0.57 -> 0.68,
+      cesiumman_f039_occluded 0.96 -> 0.88); fit median +0.8 s. 8 proposals: clean the
+      same. Every two limbs, not only partners: clean 0.839 (mage_spawn_air 0.76 -> 0.90,
+      barbarian_death unchanged), --first 1 0.683, +1.2 s. Adopted: partners, 4 proposals
 """
 
 import argparse
