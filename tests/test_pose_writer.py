@@ -83,3 +83,53 @@ def test_keys_only_the_target_frame_and_leaves_other_keys(knight):
     assert 10 not in after[("pose.bones[\"handslot.l\"].rotation_quaternion", 0)]
     keyed = {k[0].split('"')[1] for k, fr in after.items() if 10 in fr}
     assert keyed == {n for i, n in enumerate(sk.bone_names) if sk.posing[i] or sk.parents[i] < 0}
+
+
+def _assert_blender_matches_fk(arm, sk, deltas, t):
+    from gesture3d_addon.blender.pose_writer import read_posed_bones
+    heads, tails = read_posed_bones(arm, sk)
+    h_core, t_core = forward_kinematics(sk, deltas, t)
+    lengths = np.linalg.norm(sk.rest_tails - sk.rest_heads, axis=1)
+    assert np.max(np.linalg.norm(heads - h_core, axis=1) / lengths) < 1e-4
+    assert np.max(np.linalg.norm(tails - t_core, axis=1) / lengths) < 1e-4
+
+
+def test_a_clip_moving_or_scaling_posing_bones_does_not_move_the_written_pose(knight):
+    """The frame's animation may carry a location or a scale on posing bones (a hips bob);
+    the solve keeps bones at their rest offsets, so the writer resets and keys them."""
+    import bpy
+    from gesture3d_addon.blender.pose_writer import write_pose
+    arm, session = knight
+    sk = session.skeleton
+    for f, k in ((1, 0.0), (20, 1.0)):
+        bpy.context.scene.frame_set(f)
+        arm.pose.bones["hips"].location = (0.1 + 0.2 * k, -0.2, 0.05)
+        arm.pose.bones["hips"].keyframe_insert("location", frame=f)
+        arm.pose.bones["lowerarm.l"].scale = (1.3, 1.3 - 0.2 * k, 1.3)
+        arm.pose.bones["lowerarm.l"].keyframe_insert("scale", frame=f)
+    deltas, t = random_pose(sk, seed=8)
+    write_pose(arm, sk, as_result(deltas, t), frame=10)
+    _assert_blender_matches_fk(arm, sk, deltas, t)
+    bpy.context.scene.frame_set(1)
+    bpy.context.scene.frame_set(10)          # the keys hold the pose at its frame
+    _assert_blender_matches_fk(arm, sk, deltas, t)
+    after = channels(arm)
+    assert after[('pose.bones["hips"].location', 0)][1] == pytest.approx(0.1)   # old keys kept
+    assert after[('pose.bones["lowerarm.l"].scale', 1)][20] == pytest.approx(1.1)
+
+
+def test_the_fox_posed_over_its_own_clip_is_the_solved_pose(clean_scene):
+    """The Fox's clip bobs its hips (a location on a posing bone) and has a bone between
+    the root and the hips: the pose written at frame 1 is still the solved one."""
+    import bpy
+    from conftest import FOX
+    from gesture3d_addon.blender.pose_writer import bones_to_write, write_pose
+    from gesture3d_addon.blender.session import CharacterSession
+    session = CharacterSession.load(FOX)
+    arm, sk = session.armature, session.skeleton
+    bpy.context.scene.frame_set(1)
+    assert any(abs(x) > 1e-3 for x in arm.pose.bones["b_Hip_01"].location)   # the clip's bob
+    assert sk.index("b_Root_00") in bones_to_write(sk) and not sk.posing[sk.index("b_Root_00")]
+    deltas, t = random_pose(sk, seed=4, max_angle=0.5)
+    write_pose(arm, sk, as_result(deltas, t), frame=1)
+    _assert_blender_matches_fk(arm, sk, deltas, t)

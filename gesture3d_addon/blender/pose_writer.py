@@ -9,9 +9,18 @@ from ..core.kinematics import local_pose
 
 
 def bones_to_write(skeleton) -> list[int]:
-    """Indices of the bones a pose is written to: the posing bones and the root bones
-    (which carry the character's translation). Other bones keep their values and keys."""
-    return [b for b in range(skeleton.n_bones) if skeleton.posing[b] or skeleton.parents[b] < 0]
+    """Indices of the bones a pose is written to: the posing bones, the root bones (which
+    carry the character's translation) and every bone between them (the Fox's
+    ``b_Root_00``: the solve keeps it at its bind local rotation, which a clip may have
+    changed). Other bones keep their values and keys."""
+    write = np.array([bool(skeleton.posing[b]) or skeleton.parents[b] < 0
+                      for b in range(skeleton.n_bones)])
+    for b in np.flatnonzero(skeleton.posing):
+        p = skeleton.parents[b]
+        while p >= 0 and not write[p]:
+            write[p] = True
+            p = skeleton.parents[p]
+    return [int(b) for b in np.flatnonzero(write)]
 
 
 def set_rotation(pose_bone, quat) -> list[str]:
@@ -36,7 +45,9 @@ def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: b
     frame : the frame that receives the keys (the scene moves to it first, so the pose is
         written over that frame's evaluated animation); None keys nothing.
     Only :func:`bones_to_write` are touched; other bones' values and every other frame's
-    keys stay as they were. Works with Blender 4.2 actions and 5.0 layered actions
+    keys stay as they were. A written bone's location (zero but for root bones) and scale
+    (one) are set and keyed too when the frame's animation had moved or scaled it, so the
+    keyed pose is the solved one. Works with Blender 4.2 actions and 5.0 layered actions
     (``keyframe_insert`` creates the action, layer, strip and slot when missing).
     Returns the number of bones written.
     """
@@ -49,9 +60,14 @@ def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: b
     for b in bones_to_write(skeleton):
         pb = pose_bones[skeleton.bone_names[b]]
         paths = set_rotation(pb, quats[b])
-        if skeleton.parents[b] < 0:
+        # the solved pose keeps every bone at its rest offset and size: a clip's location
+        # or scale on a posing bone (the Fox's hips bob) would move the pose off the solve
+        if skeleton.parents[b] < 0 or any(abs(x) > 0.0 for x in pb.location):
             pb.location = Vector([float(x) for x in locs[b]])
             paths.append("location")
+        if any(abs(x - 1.0) > 0.0 for x in pb.scale):
+            pb.scale = Vector((1.0, 1.0, 1.0))
+            paths.append("scale")
         if keyframe and frame is not None:
             for path in paths:
                 pb.keyframe_insert(data_path=path, frame=int(frame), group=pb.name)
