@@ -131,6 +131,11 @@ session 6's 0.830 0.807 0.26, perturbed/2 --first 0 0.813 0.733 0.23):
       cesiumman_f039_occluded 0.96 -> 0.88); fit median +0.8 s. 8 proposals: clean the
       same. Every two limbs, not only partners: clean 0.839 (mage_spawn_air 0.76 -> 0.90,
       barbarian_death unchanged), --first 1 0.683, +1.2 s. Adopted: partners, 4 proposals
+    with the paired search: hop_rounds=3: clean 0.836 0.799 0.26 (+1.5 s); keep_starts=4:
+      0.836 0.799 0.26: neither adopted
+    the benchmark measured the Fox and CesiumMan below this script (fox_run_f017 0.43 vs
+      0.61): the Blender write-back kept the clip's hips location at frame 1; fixed in the
+      pose writer (c0d88ba), the two now agree
 """
 
 import argparse
