@@ -133,6 +133,8 @@ session 6's 0.830 0.807 0.26, perturbed/2 --first 0 0.813 0.733 0.23):
       barbarian_death unchanged), --first 1 0.683, +1.2 s. Adopted: partners, 4 proposals
     with the paired search: hop_rounds=3: clean 0.836 0.799 0.26 (+1.5 s); keep_starts=4:
       0.836 0.799 0.26: neither adopted
+    every two limbs in the paired search, perturbed/2 --first 0: 0.815 0.730 0.23 (partners
+      only: 0.815 0.733 0.23); with 3 proposals, clean 0.839 0.799 0.26: not adopted
     the benchmark measured the Fox and CesiumMan below this script (fox_run_f017 0.43 vs
       0.61): the Blender write-back kept the clip's hips location at frame 1; fixed in the
       pose writer (c0d88ba), the two now agree

@@ -417,3 +417,22 @@ def test_paired_limb_search_puts_swapped_arms_back_and_never_raises_the_energy(k
     hands = [j for j, n in enumerate(g.names) if n.split(":")[0] in ("wrist.l", "wrist.r", "hand.l", "hand.r")]
     assert err(start)[hands].max() > 0.05               # the swap moved the hands off their strokes
     assert err(d)[hands].max() < 0.03, dict(zip(g.names, err(d).round(3)))
+
+
+def test_nearest_compatible_is_the_nearest_with_a_compatible_normal_among_six():
+    from scipy.spatial import cKDTree
+    from gesture3d_addon.core.fitting.fit import nearest_compatible
+    rng = np.random.default_rng(2)
+    y = rng.random((300, 2))
+    x = rng.random((200, 2))
+    ang_y, ang_x = rng.uniform(0, np.pi, 300), rng.uniform(0, np.pi, 200)
+    yn = np.column_stack([np.cos(ang_y), np.sin(ang_y)])
+    xn = np.column_stack([np.cos(ang_x), np.sin(ang_x)])
+    got = nearest_compatible(cKDTree(y), x, xn, yn, 0.5)
+    for i in range(len(x)):
+        order = np.argsort(np.linalg.norm(y - x[i], axis=1))[:6]
+        ok = [j for j in order if abs(xn[i] @ yn[j]) >= 0.5]
+        assert got[i] == (ok[0] if ok else order[0])
+    # a compatible nearest point is taken as it is; one point: always it
+    assert np.array_equal(nearest_compatible(cKDTree(y), y, yn, yn, 0.5), np.arange(300))
+    assert nearest_compatible(cKDTree(y[:1]), x, xn, yn[:1], 0.99).tolist() == [0] * 200

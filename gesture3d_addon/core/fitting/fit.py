@@ -145,6 +145,26 @@ def drawing_samples(drawing, step: float, max_samples: int):
     return np.concatenate(pts), np.concatenate(nrm)
 
 
+def nearest_compatible(tree, x, x_normals, y_normals, cos_min, k=6):
+    """``(N,) int``: for each point of ``x (N, 2)``, the nearest of the tree's points whose
+    normal is compatible (``|cos| >= cos_min``) among its ``k`` nearest, else the nearest.
+
+    tree : cKDTree over the points ``y``; x_normals (N, 2), y_normals (M, 2) unit.
+    Most points' nearest neighbour is compatible: only the others are queried for ``k``
+    (the same picks as one ``k``-query up to the order of equidistant points)."""
+    k = min(k, tree.n)
+    _, near = tree.query(x, k=1)
+    near = np.asarray(near, dtype=np.int64).reshape(len(x))
+    bad = np.flatnonzero(np.abs((x_normals * y_normals[near]).sum(axis=1)) < cos_min)
+    if len(bad) and k > 1:
+        _, ii = tree.query(x[bad], k=k)
+        ii = ii.reshape(len(bad), k)
+        ok = np.abs((x_normals[bad, None, :] * y_normals[ii]).sum(axis=2)) >= cos_min
+        pick = np.where(ok.any(axis=1), np.argmax(ok, axis=1), 0)
+        near[bad] = ii[np.arange(len(bad)), pick]
+    return near
+
+
 class _Problem:
     """One drawing against one skinned skeleton."""
 
@@ -195,26 +215,15 @@ class _Problem:
         ev = {"pts": pts, "nrm": nrm, "va": va, "vb": vb, "t": tt, "w": wgt,
               "R": R, "T": T, "heads": heads, "occ": occ}
         H, cosmin, beta = self.H, o.normal_cos, o.tangent_weight
-        k = min(6, len(pts))
         # drawing -> model
-        mtree = cKDTree(pts)
-        dd, ii = mtree.query(self.q, k=k)
-        dd, ii = dd.reshape(len(self.q), k), ii.reshape(len(self.q), k)
-        ok = np.abs((self.qn[:, None, :] * nrm[ii]).sum(axis=2)) >= cosmin
-        pick = np.where(ok.any(axis=1), np.argmax(ok, axis=1), 0)
-        j_dm = ii[np.arange(len(ii)), pick]
+        j_dm = nearest_compatible(cKDTree(pts), self.q, self.qn, nrm, cosmin)
         diff = (pts[j_dm] - self.q) / H                       # model − drawing
         n = nrm[j_dm]
         rn = (diff * n).sum(axis=1)
         rt = beta * (diff[:, 0] * -n[:, 1] + diff[:, 1] * n[:, 0])
         ev["dm"] = (j_dm, n, rn, rt)
         # model -> drawing
-        kq = min(6, len(self.q))
-        dd2, ii2 = self.qtree.query(pts, k=kq)
-        dd2, ii2 = dd2.reshape(len(pts), kq), ii2.reshape(len(pts), kq)
-        ok2 = np.abs((nrm[:, None, :] * self.qn[ii2]).sum(axis=2)) >= cosmin
-        pick2 = np.where(ok2.any(axis=1), np.argmax(ok2, axis=1), 0)
-        i_md = ii2[np.arange(len(ii2)), pick2]
+        i_md = nearest_compatible(self.qtree, pts, nrm, self.qn, cosmin)
         diff2 = (pts - self.q[i_md]) / H
         n2 = self.qn[i_md]
         rn2 = (diff2 * n2).sum(axis=1)
