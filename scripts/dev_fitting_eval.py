@@ -135,6 +135,20 @@ session 6's 0.830 0.807 0.26, perturbed/2 --first 0 0.813 0.733 0.23):
       0.836 0.799 0.26: neither adopted
     every two limbs in the paired search, perturbed/2 --first 0: 0.815 0.730 0.23 (partners
       only: 0.815 0.733 0.23); with 3 proposals, clean 0.839 0.799 0.26: not adopted
+    nearest compatible samples from a 1-nearest query (244c4b2; the same picks but for the
+      order of equidistant duplicate drawing samples): clean 0.836 0.802 0.26 -> 0.829
+      0.799 0.32, --first 1 0.683 0.758 0.10 -> 0.697 0.741 0.06. That tie order alone
+      moves single cases by up to a third (barbarian_pickup 0.86 -> 0.52,
+      knight_hit_occluded 0.52 -> 0.86): the search's outcome is that fragile, and
+      differences of a point on 31 cases are this shuffle
+    the paired search's proposals made distinct (each first or second bone 30 deg from
+      every better proposal's, instead of the best 4): clean 0.829 0.793 0.32, --first 1
+      0.697 0.741 0.06 (the baseline of the same code: 0.829 0.799 0.32 / 0.697 0.741
+      0.06): not adopted
+    spine twist: the fits twist spine or chest 25-49 deg about the bone where the truth
+      twists under 25 (but mage_throw's chest, -49); untwisting the saved fits (all or half
+      the twist, the limbs turning along or keeping their directions) raises the energy in
+      every case before a refit, PCK mixed: not pursued
     the benchmark measured the Fox and CesiumMan below this script (fox_run_f017 0.43 vs
       0.61): the Blender write-back kept the clip's hips location at frame 1; fixed in the
       pose writer (c0d88ba), the two now agree
