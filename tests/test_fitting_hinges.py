@@ -174,3 +174,18 @@ def test_the_fit_energy_charges_a_backward_fold_and_nothing_else(knight):
         run = _Run(problem, pose, np.zeros(3))
         data = problem.data_energy(problem.evaluate(pose, np.zeros(3)), opts.sigma_eval)
         assert run.eval_energy() == pytest.approx(data + opts.hinge_weight * violation, abs=1e-12)
+
+
+def test_swung_vectors_match_the_smallest_rotation_including_opposite_directions():
+    from gesture3d_addon.core.fitting.hinges import _swung
+    from gesture3d_addon.core.rotations import rotation_between
+    rng = np.random.default_rng(4)
+    a = rng.normal(size=(50, 3))
+    b = rng.normal(size=(50, 3))
+    b[:5] = -a[:5] * 2.0                  # opposite: a half turn about a perpendicular
+    b[5:8] = a[5:8] * 3.0                 # the same direction: unchanged
+    a[8] = [1.0, 0.0, 0.0]
+    b[8] = [-1.0, 0.0, 0.0]               # along x: the perpendicular comes from y
+    v = rng.normal(size=(50, 3))
+    want = np.array([rotation_between(a[i], b[i]) @ v[i] for i in range(50)])
+    assert np.allclose(_swung(a, b, v), want, atol=1e-12)

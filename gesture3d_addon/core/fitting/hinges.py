@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..rotations import rotation_between
 from .search import depth_flipped_limb, limb_chains, subtree_slots
 
 
@@ -82,15 +81,40 @@ def signed_bends(deltas, pairs: HingePairs) -> np.ndarray:
     bone): positive the rest pose's way, negative folded backwards.
 
     deltas : (B, 3, 3) world-frame bone rotations (rest → posed)."""
-    out = np.zeros(len(pairs))
-    for i in range(len(pairs)):
-        a, b, p = pairs.upper[i], pairs.lower[i], pairs.parent[i]
-        Rp = deltas[p] if p >= 0 else np.eye(3)
-        ua = deltas[a] @ pairs.rest_upper[i]
-        ub = deltas[b] @ pairs.rest_lower[i]
-        swing = rotation_between(pairs.rest_upper[i], Rp.T @ ua)
-        axis = Rp @ (swing @ pairs.rest_axis[i])
-        out[i] = np.arctan2(np.cross(ua, ub) @ axis, ua @ ub)
+    if len(pairs) == 0:
+        return np.zeros(0)
+    p = pairs.parent
+    Rp = np.where((p >= 0)[:, None, None], deltas[np.maximum(p, 0)], np.eye(3))
+    ua = np.einsum("kij,kj->ki", deltas[pairs.upper], pairs.rest_upper)
+    ub = np.einsum("kij,kj->ki", deltas[pairs.lower], pairs.rest_lower)
+    in_parent = np.einsum("kji,kj->ki", Rp, ua)                       # Rpᵀ · ua
+    axis = np.einsum("kij,kj->ki", Rp, _swung(pairs.rest_upper, in_parent, pairs.rest_axis))
+    return np.arctan2((np.cross(ua, ub) * axis).sum(axis=1), (ua * ub).sum(axis=1))
+
+
+def _swung(a, b, v):
+    """``(K, 3)``: each ``v`` turned by the smallest rotation taking direction ``a`` onto
+    ``b`` (rows of ``(K, 3)`` each; :func:`~..rotations.rotation_between`, a half turn about
+    a perpendicular when they are opposite)."""
+    a = a / np.linalg.norm(a, axis=1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=1, keepdims=True)
+    axis = np.cross(a, b)
+    s = np.linalg.norm(axis, axis=1)
+    c = (a * b).sum(axis=1)
+    regular = s >= 1e-12
+    out = np.where((c > 0)[:, None], v, 0.0)
+    if regular.any():
+        k, vr, cr = axis[regular], v[regular], c[regular]
+        # Rodrigues with sin θ = s, cos θ = c: v c + k × v + k (k · v)(1 − c)/s²
+        out[regular] = (cr[:, None] * vr + np.cross(k, vr)
+                        + k * ((k * vr).sum(axis=1) * (1 - cr) / s[regular] ** 2)[:, None])
+    flip = ~regular & (c <= 0)
+    for i in np.flatnonzero(flip):
+        perp = np.cross(a[i], [1.0, 0.0, 0.0])
+        if np.linalg.norm(perp) < 1e-6:
+            perp = np.cross(a[i], [0.0, 1.0, 0.0])
+        perp /= np.linalg.norm(perp)
+        out[i] = 2 * perp * (perp @ v[i]) - v[i]
     return out
 
 
