@@ -149,6 +149,10 @@ session 6's 0.830 0.807 0.26, perturbed/2 --first 0 0.813 0.733 0.23):
       twists under 25 (but mage_throw's chest, -49); untwisting the saved fits (all or half
       the twist, the limbs turning along or keeping their directions) raises the energy in
       every case before a refit, PCK mixed: not pursued
+    basin hops from the two best fits, not only the best (each its own hop rounds): clean
+      0.839 0.799 0.35 (median 14.1 deg), --first 1 0.690 0.702 0.06 (baseline 0.829 0.799
+      0.32 / 0.697 0.741 0.06), +2 s: lower energies, better on clean, worse on the
+      occluded and proportions half: not adopted
     the benchmark measured the Fox and CesiumMan below this script (fox_run_f017 0.43 vs
       0.61): the Blender write-back kept the clip's hips location at frame 1; fixed in the
       pose writer (c0d88ba), the two now agree

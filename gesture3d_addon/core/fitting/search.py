@@ -439,7 +439,7 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
 def search_limb_pairs(problem, deltas, t, field, pairs, energy, n_keep=4, n_dir1=48, n_dir2=14,
                       tau_frac=0.05, turn_cost=0.5, depth_cost=0.0, max_edges=100000,
                       visibility=True, beam=8):
-    """Mirror-paired limbs searched together (the terminal assignment of two limbs): each
+    """Mirror-paired limbs searched together (the two limbs' strokes assigned jointly): each
     limb's ``n_keep`` best proposals are scored with *both* limbs left out of the rest of
     the body, so either may take strokes the other covers now, and every combination
     (each limb kept or moved) is checked with ``energy``; the least is kept, the current
