@@ -389,7 +389,9 @@ def test_turned_body_turns_every_posing_bone_about_the_root_head(knight_skeleton
 def test_paired_limb_search_puts_swapped_arms_back_and_never_raises_the_energy(knight_skeleton):
     """Both arms start on each other's directions (a left/right mix-up); searched as a pair
     (each arm's proposals scored with both arms left out of the rest of the body) they come
-    back onto their own strokes, and the result's energy is never above the start's."""
+    back onto their own strokes, and the result's energy is never above the start's. (The
+    one-limb search recovers this drawing too; its gain on the benchmark is measured by
+    the dev eval, this pins the paired search's own behaviour.)"""
     from gesture3d_addon.core.fitting.fit import _Problem, skin_model_for
     from gesture3d_addon.core.fitting.search import (DistanceField, mirror_chain_pairs,
                                                      search_limb_pairs, swapped_limbs)
