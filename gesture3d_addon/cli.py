@@ -100,7 +100,11 @@ def run(argv) -> int:
     session = CharacterSession.load(args.character, armature=args.armature, bones=_bone_list(args.bones))
     results = [session.solve(d, scale=scale, method=method) for d in drawings]
     # Every solve succeeded: now write into the scene, then the files.
-    dicts = [session.apply(r, frame=f) for r, f in zip(results, frames)]
+    dicts, warnings = [], []
+    for p, r, f in zip(paths, results, frames):
+        dicts.append(session.apply(r, frame=f))
+        if session.constraint_warning():
+            warnings.append(f"warning: {os.path.basename(p)} at frame {f}: {session.constraint_warning()}")
     for d in dicts:
         d["timings_s"]["command"] = time.perf_counter() - t_start
     if args.command == "pose":
@@ -119,6 +123,8 @@ def run(argv) -> int:
         label = " (bind baseline)" if d["energy"].get("method") == "bind" else ""
         print(f"posed {d['armature']} from {os.path.basename(p)} at frame {f}{label}: "
               f"{len(d['posing_bones'])} bones, solve {d['timings_s']['total']:.2f} s")
+    for w in warnings:
+        print(w, file=sys.stderr)
     return EXIT_OK
 
 

@@ -133,3 +133,27 @@ def test_the_fox_posed_over_its_own_clip_is_the_solved_pose(clean_scene):
     deltas, t = random_pose(sk, seed=4, max_angle=0.5)
     write_pose(arm, sk, as_result(deltas, t), frame=1)
     _assert_blender_matches_fk(arm, sk, deltas, t)
+
+
+def test_a_constraint_that_moves_written_bones_is_reported(knight):
+    """An IK constraint on the rig overrides the written rotations: the session says by how
+    much and where, and says nothing when the keyed pose is the solved one."""
+    import bpy
+    from mathutils import Vector
+    arm, session = knight
+    sk = session.skeleton
+    deltas, t = random_pose(sk, seed=6, max_angle=0.5)
+    session.apply(as_result(deltas, t), frame=3)
+    assert session.last_pose_gap[0] < 1e-4 and session.constraint_warning() is None
+    target = bpy.data.objects.new("ik_target", None)
+    bpy.context.scene.collection.objects.link(target)
+    foot = arm.matrix_world @ arm.pose.bones["lowerleg.l"].tail
+    target.location = foot + arm.matrix_world.to_3x3() @ Vector((0.6, -0.6, 0.4))   # away from the foot
+    ik = arm.pose.bones["lowerleg.l"].constraints.new("IK")
+    ik.target, ik.chain_count = target, 2
+    session.apply(as_result(deltas, t), frame=3)
+    gap, bone = session.last_pose_gap
+    assert gap > 0.05
+    assert bone.endswith(".l") and any(k in bone for k in ("leg", "foot", "toes")), bone
+    msg = session.constraint_warning()
+    assert msg is not None and bone in msg and "constraint" in msg

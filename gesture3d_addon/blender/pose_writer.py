@@ -5,7 +5,10 @@ import bpy
 import numpy as np
 from mathutils import Quaternion, Vector
 
-from ..core.kinematics import local_pose
+from ..core.kinematics import forward_kinematics, local_pose
+
+#: A written pose further than this (fraction of a bone's length) from the solve is reported.
+POSE_GAP_TOLERANCE = 1e-3
 
 
 def bones_to_write(skeleton) -> list[int]:
@@ -84,3 +87,18 @@ def read_posed_bones(armature, skeleton):
     heads = np.array([armature.pose.bones[n].head[:] for n in skeleton.bone_names])
     tails = np.array([armature.pose.bones[n].tail[:] for n in skeleton.bone_names])
     return heads @ m[:3, :3].T + m[:3, 3], tails @ m[:3, :3].T + m[:3, 3]
+
+
+def pose_gap(skeleton, result, heads, tails):
+    """``(gap, bone name)``: the largest distance, over the written bones' heads and tails,
+    between Blender's evaluated pose ``heads, tails (B, 3)`` (:func:`read_posed_bones`) and
+    the solved pose's forward kinematics, as a fraction of that bone's length; and the
+    bone where it is. A constraint on the rig (IK, Copy Rotation, Child Of ...) that moves
+    written bones makes it large."""
+    h_fk, t_fk = forward_kinematics(skeleton, result.deltas, result.root_translation)
+    lengths = np.maximum(np.linalg.norm(skeleton.rest_tails - skeleton.rest_heads, axis=1), 1e-12)
+    bones = np.asarray(bones_to_write(skeleton))
+    gap = np.maximum(np.linalg.norm(heads - h_fk, axis=1), np.linalg.norm(tails - t_fk, axis=1))
+    rel = gap[bones] / lengths[bones]
+    i = int(np.argmax(rel))
+    return float(rel[i]), skeleton.bone_names[bones[i]]

@@ -10,7 +10,7 @@ from ..core.result_json import result_dict
 from ..core.skeleton import build_joint_graph
 from ..core.svg_reader import read_svg
 from .character import find_armature, import_character, skeleton_from_armature
-from .pose_writer import read_posed_bones, write_pose
+from .pose_writer import POSE_GAP_TOLERANCE, pose_gap, read_posed_bones, write_pose
 from .rig_limits import read_rig_limits
 from .rigify import is_rigify_rig, skeleton_from_rigify, write_pose_rigify
 
@@ -28,6 +28,7 @@ class CharacterSession:
         self.graph = build_joint_graph(self.skeleton)
         self.limits = read_rig_limits(armature, self.skeleton)
         self.last_result = None
+        self.last_pose_gap = None          # (fraction of a bone length, bone name) of the last apply
 
     @classmethod
     def load(cls, character_path: str, armature: str | None = None, bones=None) -> "CharacterSession":
@@ -49,7 +50,19 @@ class CharacterSession:
         writer(self.armature, self.skeleton, result, frame=frame, keyframe=keyframe)
         heads, tails = read_posed_bones(self.armature, self.skeleton)
         self.last_result = result
+        # a Rigify rig is posed through its controls: its bones follow them, not our FK
+        self.last_pose_gap = None if self.rigify else pose_gap(self.skeleton, result, heads, tails)
         return result_dict(self.skeleton, self.graph, result, heads, tails)
+
+    def constraint_warning(self) -> str | None:
+        """A message when the last written pose is not the solved one (a constraint on the
+        rig moves the written bones), else None."""
+        if self.last_pose_gap is None or self.last_pose_gap[0] <= POSE_GAP_TOLERANCE:
+            return None
+        gap, bone = self.last_pose_gap
+        return (f"The keyed pose differs from the solved one by {100 * gap:.0f}% of a bone length at "
+                f"'{bone}': a constraint on the rig (IK, Copy Rotation, Child Of ...) moves it. "
+                f"Mute that constraint or switch the limb to FK, then pose again.")
 
     def pose(self, drawing: Drawing, scale="auto", frame: int | None = 1, method: str = DEFAULT_METHOD,
              anchor: str = "ground") -> dict:

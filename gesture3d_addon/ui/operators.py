@@ -114,6 +114,9 @@ class GESTURE3D_OT_pose_from_drawing(bpy.types.Operator):
         state.remember(arm.name, frame, result, session, drawing, view)
         overlay.refresh(context)
         self.report({"INFO"}, describe(result, data, arm.name, frame, time.perf_counter() - t0))
+        warning = session.constraint_warning()
+        if warning:
+            self.report({"WARNING"}, warning)
         return {"FINISHED"}
 
 

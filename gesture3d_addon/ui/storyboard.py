@@ -61,6 +61,7 @@ class StoryboardJob:
         self.index = 0
         self.done: list[int] = []
         self.failed: list[tuple[int, str]] = []
+        self.warned: list[tuple[int, str]] = []    # posed, but a rig constraint moved the keyed pose
         self.started = time.perf_counter()
 
     @property
@@ -96,6 +97,9 @@ class StoryboardJob:
             self.failed.append((frame, str(exc)))
         else:
             self.done.append(frame)
+            warning = self.session.constraint_warning()
+            if warning:
+                self.warned.append((frame, warning))
             state.remember(self.armature_name, frame, result, self.session, drawing, self.view)
         return not self.finished
 
@@ -119,7 +123,10 @@ class StoryboardJob:
         if self.failed:
             frame, why = self.failed[0]
             msg += f"; {len(self.failed)} drawing(s) could not be posed (frame {frame}: {why})"
-        return ("WARNING" if cancelled or self.failed else "INFO"), msg
+        if self.warned:
+            frame, why = self.warned[0]
+            msg += f"; on {len(self.warned)} frame(s) (frame {frame}) {why[0].lower()}{why[1:]}"
+        return ("WARNING" if cancelled or self.failed or self.warned else "INFO"), msg
 
 
 class GESTURE3D_OT_pose_all_frames(bpy.types.Operator):
