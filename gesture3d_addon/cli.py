@@ -103,8 +103,9 @@ def run(argv) -> int:
     dicts, warnings = [], []
     for p, r, f in zip(paths, results, frames):
         dicts.append(session.apply(r, frame=f))
-        if session.constraint_warning():
-            warnings.append(f"warning: {os.path.basename(p)} at frame {f}: {session.constraint_warning()}")
+        warning = session.constraint_warning()
+        if warning:
+            warnings.append(f"warning: {os.path.basename(p)} at frame {f}: {warning}")
     for d in dicts:
         d["timings_s"]["command"] = time.perf_counter() - t_start
     if args.command == "pose":

@@ -32,22 +32,27 @@ def channels(arm):
     return {(c.data_path, c.array_index): {round(k.co[0]): k.co[1] for k in c.keyframe_points} for c in curves}
 
 
+def _assert_blender_matches_fk(arm, sk, deltas, t):
+    from gesture3d_addon.blender.pose_writer import read_posed_bones
+    heads, tails = read_posed_bones(arm, sk)
+    h_core, t_core = forward_kinematics(sk, deltas, t)
+    lengths = np.linalg.norm(sk.rest_tails - sk.rest_heads, axis=1)
+    assert np.max(np.linalg.norm(heads - h_core, axis=1) / lengths) < 1e-4
+    assert np.max(np.linalg.norm(tails - t_core, axis=1) / lengths) < 1e-4
+
+
 @pytest.mark.parametrize("mode", ["QUATERNION", "XYZ", "ZXY", "AXIS_ANGLE"])
 def test_written_pose_matches_core_kinematics(knight, mode):
-    from gesture3d_addon.blender.pose_writer import read_posed_bones, write_pose
+    from gesture3d_addon.blender.pose_writer import write_pose
     arm, session = knight
     sk = session.skeleton
     for pb in arm.pose.bones:
         pb.rotation_mode = mode
     deltas, t = random_pose(sk, seed=3)
     write_pose(arm, sk, as_result(deltas, t), frame=4)
-    heads, tails = read_posed_bones(arm, sk)
-    h_core, t_core = forward_kinematics(sk, deltas, t)
-    lengths = np.linalg.norm(sk.rest_tails - sk.rest_heads, axis=1)
     posing_or_root = sk.posing | (sk.parents < 0)
     # Bones outside the posing skeleton keep bind local rotation: FK covers them too.
-    assert np.max(np.linalg.norm(heads - h_core, axis=1) / lengths) < 1e-4
-    assert np.max(np.linalg.norm(tails - t_core, axis=1) / lengths) < 1e-4
+    _assert_blender_matches_fk(arm, sk, deltas, t)
     assert posing_or_root.sum() > 15
 
 
@@ -83,15 +88,6 @@ def test_keys_only_the_target_frame_and_leaves_other_keys(knight):
     assert 10 not in after[("pose.bones[\"handslot.l\"].rotation_quaternion", 0)]
     keyed = {k[0].split('"')[1] for k, fr in after.items() if 10 in fr}
     assert keyed == {n for i, n in enumerate(sk.bone_names) if sk.posing[i] or sk.parents[i] < 0}
-
-
-def _assert_blender_matches_fk(arm, sk, deltas, t):
-    from gesture3d_addon.blender.pose_writer import read_posed_bones
-    heads, tails = read_posed_bones(arm, sk)
-    h_core, t_core = forward_kinematics(sk, deltas, t)
-    lengths = np.linalg.norm(sk.rest_tails - sk.rest_heads, axis=1)
-    assert np.max(np.linalg.norm(heads - h_core, axis=1) / lengths) < 1e-4
-    assert np.max(np.linalg.norm(tails - t_core, axis=1) / lengths) < 1e-4
 
 
 def test_a_clip_moving_or_scaling_posing_bones_does_not_move_the_written_pose(knight):

@@ -567,7 +567,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     if opts.search != "none":
         # basin hopping: the best fit has the torso in place; a limb the fit left on the
         # wrong strokes is searched again from there, and the refit is kept when lower
-        pairs = mirror_chain_pairs(model, skeleton) if opts.hop_swaps else []
+        partner_chains = mirror_chain_pairs(model, skeleton)
+        pairs = partner_chains if opts.hop_swaps else []
         chains = limb_chains(model)[0]
         for _ in range(opts.hop_rounds):
             br = runs[best]
@@ -609,7 +610,7 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
             if opts.hop_pair_search > 0 and energy is not None:
                 # left and right limbs searched together: either may take the strokes
                 # the other covers now
-                d, t = search_limb_pairs(problem, d, t, field, mirror_chain_pairs(model, skeleton),
+                d, t = search_limb_pairs(problem, d, t, field, partner_chains,
                                          energy, n_keep=opts.hop_pair_search,
                                          n_dir1=opts.search_dirs[0], n_dir2=opts.search_dirs[1],
                                          turn_cost=opts.search_turn_cost,

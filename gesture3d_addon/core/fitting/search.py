@@ -374,7 +374,7 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
     beam : 0 searches a limb's first two bones jointly (``n_dir1 × n_dir2`` candidates);
         else the first bone alone, then both below its ``beam`` best directions
     """
-    from .mesh import project, skin, slot_transforms
+    from .mesh import skin, slot_transforms
 
     m, sk, s = problem.m, problem.sk, problem.s
     H = problem.H
