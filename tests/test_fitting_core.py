@@ -261,13 +261,16 @@ def _ancestors(sk, b):
 
 def test_fit_never_ends_above_its_start(knight_skeleton):
     """Annealing from a coarse σ may drift from a start that is already right; the fit
-    then returns to the start (energy at sigma_eval, with visibility)."""
+    then returns to the start (energy at sigma_eval, with visibility). The last step,
+    straightening the wrists, trades up to ``stub_tolerance`` of energy by design
+    (tests/test_fitting_hinges.py) and is off here."""
     sk, g = knight_skeleton
     scale = 0.005
     truth = _random_pose(sk, np.random.default_rng(9), 0.35)
     drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
     res = fit_pose_to_drawing(sk, g, drawing, scale, [(truth, np.zeros(3))],
-                              options={"search": "none", "sigma_start": 0.2, "keep_starts": 1})
+                              options={"search": "none", "sigma_start": 0.2, "keep_starts": 1,
+                                       "stub_tolerance": -1.0})
     assert res.energy <= res.per_start[0]["energy_initial"] + 1e-12
     j_true = joint_positions(sk, g, truth, np.zeros(3))
     err = np.linalg.norm((res.joints_3d - j_true)[:, [0, 2]], axis=1) / scale / drawing.diagonal()

@@ -189,3 +189,76 @@ def test_swung_vectors_match_the_smallest_rotation_including_opposite_directions
     v = rng.normal(size=(50, 3))
     want = np.array([rotation_between(a[i], b[i]) @ v[i] for i in range(50)])
     assert np.allclose(_swung(a, b, v), want, atol=1e-12)
+
+
+def test_the_knights_stubs_are_its_wrists_and_hands(knight):
+    from gesture3d_addon.core.fitting.hinges import stub_slots
+    sk, model = knight
+    names = [sk.bone_names[model.posing_bones[k]] for k in stub_slots(model, sk)]
+    assert sorted(names) == ["hand.l", "hand.r", "wrist.l", "wrist.r"]
+    # parents first: a wrist before its hand
+    assert names.index("wrist.l") < names.index("hand.l")
+
+
+def _stub_pose(sk, model, wrist_turn_deg):
+    """A pose with the left arm raised sideways and bent, the left wrist turned
+    ``wrist_turn_deg`` about the view axis on top (world-frame deltas; negative turns
+    bend it the rest way, so the hinge term does not enter)."""
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    pose = _turned(sk, bind, sk.index("upperarm.l"), [0.0, np.radians(50), 0.0])
+    pose = _turned(sk, pose, sk.index("lowerarm.l"), [0.0, np.radians(30), 0.0])
+    return _turned(sk, pose, sk.index("wrist.l"), [0.0, np.radians(wrist_turn_deg), 0.0])
+
+
+def test_straightened_stubs_turn_with_the_forearm_and_leave_the_rest(knight):
+    from gesture3d_addon.core.fitting.hinges import straightened_stubs, stub_slots
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    sk, model = knight
+    pose = _stub_pose(sk, model, -100.0)
+    wrist, hand, fore = sk.index("wrist.l"), sk.index("hand.l"), sk.index("lowerarm.l")
+    left = [k for k in stub_slots(model, sk) if sk.bone_names[model.posing_bones[k]].endswith(".l")]
+    out = straightened_stubs(model, sk, pose, left)
+    assert np.allclose(out[wrist], out[fore], atol=1e-12)
+    assert np.allclose(out[hand], out[fore], atol=1e-12)
+    assert not np.allclose(pose[wrist], pose[fore], atol=1e-3)
+    changed = {wrist, hand} | {b for b in range(sk.n_bones) if not sk.posing[b] and
+                               sk.parents[b] in (wrist, hand)}
+    for b in range(sk.n_bones):
+        if b not in changed:
+            assert np.allclose(out[b], pose[b], atol=1e-12), sk.bone_names[b]
+    h0, _ = forward_kinematics(sk, pose, np.zeros(3))
+    h1, t1 = forward_kinematics(sk, out, np.zeros(3))
+    assert np.allclose(h1[wrist], h0[wrist], atol=1e-9)      # the wrist joint stays put
+    # the hand now points along the forearm's rest-relative direction
+    h_bind, t_bind = forward_kinematics(sk, np.tile(np.eye(3), (sk.n_bones, 1, 1)), np.zeros(3))
+    rest_rel = out[fore] @ (t_bind[wrist] - h_bind[wrist])
+    assert np.allclose(t1[wrist] - h1[wrist], rest_rel, atol=1e-9)
+
+
+@pytest.mark.parametrize("drawn_turn_deg, start_turn_deg, tolerance, straightened", [
+    (0.0, -100.0, 0.01, True),    # drawn straight, fitted turned: back to the rest bend
+    (-100.0, -100.0, 0.0, False),  # drawn turned: straightening raises the energy, refused
+    (0.0, -100.0, -1.0, False),   # the step switched off
+])
+def test_the_fit_straightens_a_stub_only_when_the_drawing_agrees(knight, drawn_turn_deg,
+                                                                  start_turn_deg, tolerance,
+                                                                  straightened):
+    from gesture3d_addon.core.fitting import FitOptions
+    from gesture3d_addon.core.fitting.fit import _Problem, _straighten_stubs
+    from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+    sk, model = knight
+    scale = 0.005
+    drawing = render_contour_drawing(sk, _stub_pose(sk, model, drawn_turn_deg), np.zeros(3), scale)
+    opts = FitOptions(stub_tolerance=tolerance)
+    problem = _Problem(sk, model, drawing, scale, opts)
+    start = _stub_pose(sk, model, start_turn_deg)
+    ev = problem.evaluate(start, np.zeros(3))
+    e_start = problem.data_energy(ev, opts.sigma_eval) + problem.hinge_energy(start)
+    out, e_out = _straighten_stubs(problem, start, np.zeros(3), e_start)
+    wrist, fore = sk.index("wrist.l"), sk.index("lowerarm.l")
+    assert np.allclose(out[wrist], out[fore], atol=1e-9) == straightened
+    if straightened:
+        assert e_out < e_start                  # the drawing is of the straight wrist
+    else:
+        # (the right arm's stubs are straight already: straightening them is a no-op)
+        assert np.allclose(out, start, atol=1e-12) and e_out == pytest.approx(e_start, abs=1e-12)

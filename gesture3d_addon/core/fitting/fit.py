@@ -35,7 +35,8 @@ from ..kinematics import joint_positions, propagate_deltas
 from ..rotations import axis_angle_to_matrix
 from .mesh import (SkinModel, build_skin_model, contour_edges, contour_samples, facing,
                    occluding_triangles, project, skin, slot_transforms)
-from .hinges import folded_hinges, hinge_flips, hinge_pairs, hinge_violation
+from .hinges import (folded_hinges, hinge_flips, hinge_pairs, hinge_violation, straightened_stubs,
+                     stub_slots)
 from .visibility import OcclusionMap
 
 
@@ -89,6 +90,10 @@ class FitOptions:
     hop_hinge_flips: bool = True        # basin hop: each backward-folded hinge offered its depth flips
     hop_pair_search: int = 4            # basin hop: left/right limbs searched together, this many
                                         # proposals each (0: off; search.search_limb_pairs)
+    stub_tolerance: float = 0.01        # last step: a limb's stub bones (KayKit wrists and hands,
+                                        # hinges.stub_slots) go back to their rest bend when the
+                                        # energy rises less than this (negative: off)
+    stub_max_ratio: float = 0.5         # a stub is shorter than this × its limb's first bone
 
 
 @dataclass
@@ -630,12 +635,39 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
             best = len(runs) - 1
     t_hop = time.perf_counter()
     br = runs[best]
+    final_d, final_e = _straighten_stubs(problem, br.d, br.t, energies[best])
     per_start = [{"start": i, "energy_initial": r.e0, "energy": energies[i],
                   "iterations": r.iterations, "continued": i in order[: max(1, opts.keep_starts)],
                   "reverted": r.reverted, "hop": i >= len(starts)}
                  for i, r in enumerate(runs)]
-    joints = joint_positions(skeleton, graph, br.d, br.t)
+    joints = joint_positions(skeleton, graph, final_d, br.t)
     t4 = time.perf_counter()
     timings = {"total": t4 - t0, "prepare": t1 - t0, "search": t_search - t1,
                "coarse": t2 - t_search, "fine": t3 - t2, "hop": t_hop - t3}
-    return FitResult(br.d, br.t, joints, float(energies[best]), per_start, timings, best)
+    return FitResult(final_d, br.t, joints, float(final_e), per_start, timings, best)
+
+
+def _straighten_stubs(problem: _Problem, deltas, t, e_best):
+    """``(deltas, energy)``: each limb's stub bones (hinges.stub_slots) put back at their rest
+    bend to the parent when the energy (``sigma_eval``, visibility, hinge term) rises by less
+    than ``stub_tolerance``: a ball of a hand barely shows which way the wrist turns, and
+    the fit's turn there fits noise (clean dev eval: depth order 0.799 -> 0.813, success
+    0.32 -> 0.35; CesiumMan's shoes, long parts on short bones, stay as fitted)."""
+    o = problem.o
+    if o.stub_tolerance < 0:
+        return deltas, e_best
+    from .search import limb_chains
+    stubs = set(stub_slots(problem.m, problem.sk, o.stub_max_ratio).tolist())
+    d, e = deltas, e_best
+    for chain in limb_chains(problem.m)[0]:
+        ks = [k for k in chain if k in stubs]
+        if not ks:
+            continue
+        d2 = straightened_stubs(problem.m, problem.sk, d, ks)
+        ev = problem.evaluate(d2, t, visibility=o.visibility)
+        if ev is None:
+            continue
+        e2 = float(problem.data_energy(ev, o.sigma_eval)) + problem.hinge_energy(d2)
+        if e2 < e + o.stub_tolerance:
+            d, e = d2, e2
+    return d, e

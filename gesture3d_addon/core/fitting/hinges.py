@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kinematics import propagate_deltas
 from .search import depth_flipped_limb, limb_chains, subtree_slots
 
 
@@ -143,3 +144,35 @@ def hinge_flips(model, skeleton, deltas, pairs: HingePairs, i: int) -> list:
     below = subtree_slots(model, kb).tolist()
     return [depth_flipped_limb(model, skeleton, deltas, sel)
             for sel in ([kb], [ka], [ka] + below, below)]
+
+
+
+def stub_slots(model, skeleton, max_ratio: float = 0.5) -> np.ndarray:
+    """``(S,) int`` posing slots of the *stub* bones, parents first: from the third bone of a
+    limb chain on, bones shorter than ``max_ratio`` × the chain's first bone (the KayKit
+    wrists and hands, CesiumMan's feet; no Fox bone).
+
+    A KayKit hand is a ball around the wrist: its outline hardly changes as the wrist
+    turns, and the contour fit left the wrists 40-160° off the forearm on clean drawings
+    where every pose of the clips keeps them within 3° of the rest bend. Length alone does
+    not say a part is round (CesiumMan's feet are long shoes on short bones): the fit
+    straightens a stub only when the drawing agrees (:func:`straightened_stubs`)."""
+    pb = model.posing_bones
+    length = np.linalg.norm(skeleton.rest_tails[pb] - skeleton.rest_heads[pb], axis=1)
+    out = [k for chain in limb_chains(model)[0] for k in chain[2:]
+           if length[k] < max_ratio * length[chain[0]]]
+    return np.asarray(out, dtype=np.int64)
+
+
+def straightened_stubs(model, skeleton, deltas, slots) -> np.ndarray:
+    """``(B, 3, 3)`` deltas with the stub bones ``slots`` (parents first) back at their rest
+    bend to the parent: each takes its posing parent's world-frame delta, so the part turns
+    with the limb as in the bind pose; the bones below a stub turn with it, every other bone
+    is unchanged."""
+    pb, ps = model.posing_bones, model.parent_slot
+    new = np.array(deltas, float)
+    for k in slots:
+        G = new[pb[ps[k]]] @ new[pb[k]].T
+        below = pb[np.flatnonzero(model.subtree[k] > 0)]
+        new[below] = G @ new[below]
+    return propagate_deltas(skeleton, new)
