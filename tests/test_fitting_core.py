@@ -297,6 +297,52 @@ def test_depth_flipped_limb_mirrors_the_chain_through_the_picture_plane(knight_s
     assert np.abs(j0[:, [0, 2]] - j1[:, [0, 2]]).max() < 0.01 * sk.height, np.abs(j0 - j1).max(axis=0)
 
 
+@pytest.fixture(scope="module")
+def fox_skeleton():
+    import bpy
+    from conftest import FOX
+    from gesture3d_addon.blender.character import find_armature, import_character, skeleton_from_armature
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    sk = skeleton_from_armature(find_armature(import_character(FOX)))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return sk
+
+
+def test_fox_limb_moves_follow_the_limb_segments_not_the_bone_axes(fox_skeleton):
+    """The Fox's bone axes stand ~90° off its legs (a glTF rig has no tails): a depth flip
+    mirrors the leg's joints through the picture plane and a left/right swap trades the
+    legs' segment directions, both measured on the joints (they used the bone axes before,
+    which moved the joints anywhere)."""
+    from gesture3d_addon.core.fitting.search import (depth_flipped_limb, limb_chains,
+                                                     mirror_chain_pairs, swapped_limbs)
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    sk = fox_skeleton
+    model = build_skin_model(sk)
+    seg, axis = sk.rest_segments(), sk.rest_tails - sk.rest_heads
+    thigh, shin = sk.index("b_LeftLeg01_015"), sk.index("b_LeftLeg02_016")
+    assert np.allclose(seg[thigh], sk.rest_heads[shin] - sk.rest_heads[thigh])
+    cos = seg[thigh] @ axis[thigh] / np.linalg.norm(seg[thigh]) / np.linalg.norm(axis[thigh])
+    assert abs(cos) < 0.5                           # the bone axis is not the leg
+    pose = _random_pose(sk, np.random.default_rng(3), 0.4)
+    leg = next(ch for ch in limb_chains(model)[0] if model.posing_bones[ch[0]] == thigh)
+    flipped = depth_flipped_limb(model, sk, pose, leg)
+    h0, _ = forward_kinematics(sk, pose, np.zeros(3))
+    h1, _ = forward_kinematics(sk, flipped, np.zeros(3))
+    top = h0[thigh]
+    for k in leg[1:]:
+        b = model.posing_bones[k]
+        assert np.allclose(h1[b] - top, (h0[b] - top) * [1, -1, 1], atol=1e-9), sk.bone_names[b]
+    pair = next(p for p in mirror_chain_pairs(model, sk) if model.posing_bones[p[0][0]] == thigh
+                or model.posing_bones[p[1][0]] == thigh)
+    sw = swapped_limbs(model, sk, pose, [pair])
+    h2, _ = forward_kinematics(sk, sw, np.zeros(3))
+    a, b = model.posing_bones[pair[0]], model.posing_bones[pair[1]]
+    # each leg's knee and ankle offsets from its hip become the partner's
+    for i in range(1, len(a)):
+        assert np.allclose(h2[a[i]] - h2[a[0]], h0[b[i]] - h0[b[0]], atol=1e-6 * sk.height)
+        assert np.allclose(h2[b[i]] - h2[b[0]], h0[a[i]] - h0[a[0]], atol=1e-6 * sk.height)
+
+
 def test_grafted_limbs_take_the_donor_limb_relative_to_its_parent(knight_skeleton):
     from gesture3d_addon.core.fitting.search import grafted_limbs, limb_chains, subtree_slots
     sk, g = knight_skeleton

@@ -158,6 +158,26 @@ class Skeleton:
         pts = self.vertices if len(self.vertices) else np.vstack([self.rest_heads, self.rest_tails])
         return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
 
+    def rest_segments(self) -> np.ndarray:
+        """(B, 3) float: each bone's rest *segment* (view frame, world units): from its head
+        to the head of its only posing child when it has exactly one, else head -> tail.
+
+        The segment is what a limb's mesh follows. A bone's own axis need not be: glTF
+        rigs carry no tails, and the Fox's and CesiumMan's bone axes stand 60-150° off
+        the limb (KayKit's agree with the segments)."""
+        seg = self.rest_tails - self.rest_heads
+        child = np.flatnonzero(self.posing & (self.parents >= 0))
+        n_posing_children = np.bincount(self.parents[child], minlength=self.n_bones)
+        for c in child:
+            p = self.parents[c]
+            if n_posing_children[p] == 1:
+                v = self.rest_heads[c] - self.rest_heads[p]
+                # a connected child (head at the tail) keeps the bone's own vector
+                if np.linalg.norm(v - seg[p]) > 1e-4 * np.linalg.norm(seg[p]) and \
+                        np.linalg.norm(v) > 1e-9:
+                    seg[p] = v
+        return seg
+
     def set_posing_bones(self, names) -> None:
         """Use exactly the bones ``names`` as the posing skeleton."""
         unknown = [n for n in names if n not in self._index]

@@ -1,13 +1,17 @@
 """Hinge sense of paired limbs: knees, elbows and ankles bend the way the rig's rest pose does.
 
 Rigs are built with a small pre-bend at knees and elbows (so IK knows which way to fold):
-the KayKit elbows 6°, knees 12°, ankles 54°, the Fox's legs 4–66°. An orthographic
+the KayKit elbows 6°, knees 12°, ankles 54°, the Fox's legs 4–156°. An orthographic
 silhouette hardly tells a limb pointing toward the viewer from one pointing away, and of
 the depth choices of a two-bone chain some fold the joint backwards. On the benchmark's 31
-clean poses, every upper/lower arm and leg joint bent more than 20° bends the rest pose's
-way (82 of 82, measured with the least-twist convention below; 5 of all 250 hinge joints
-fold back, four of them the Fox's front paws); the contour fit without this term folded 14
-of 72 of those arm and leg joints backwards.
+clean poses, of all 310 hinge joints 3 fold back, and of the 230 bent more than 20° all but
+one bend the rest pose's way (a Knight ankle folds 33°), measured with the least-twist
+convention below. The contour fit without this term folded 14 of 72 arm and leg joints
+backwards (session 6, measured on the bone axes).
+
+Directions are the bones' rest *segments* (``Skeleton.rest_segments``: head to the next
+joint), not their axes: the Fox's and CesiumMan's axes stand 60-150° off the limbs (with
+the axes the Fox's front paws seemed to fold back in 4 of 7 poses).
 
 The bend is measured without the bone's twist (which the silhouette does not tell): the
 expected hinge axis is the rest one carried by the parent's rotation and the *least-twist*
@@ -54,7 +58,7 @@ def hinge_pairs(model, skeleton, min_rest_bend_deg: float = 2.0) -> HingePairs:
     a mirror partner whose rest directions differ by at least ``min_rest_bend_deg``."""
     pb = model.posing_bones
     mirror = skeleton.mirror if skeleton.mirror is not None else -np.ones(skeleton.n_bones, int)
-    rest = skeleton.rest_tails - skeleton.rest_heads
+    rest = skeleton.rest_segments()
     rest = rest / np.maximum(np.linalg.norm(rest, axis=1, keepdims=True), 1e-12)
     rows = []
     for chain in limb_chains(model)[0]:
@@ -158,7 +162,7 @@ def stub_slots(model, skeleton, max_ratio: float = 0.5) -> np.ndarray:
     not say a part is round (CesiumMan's feet are long shoes on short bones): the fit
     straightens a stub only when the drawing agrees (:func:`straightened_stubs`)."""
     pb = model.posing_bones
-    length = np.linalg.norm(skeleton.rest_tails[pb] - skeleton.rest_heads[pb], axis=1)
+    length = np.linalg.norm(skeleton.rest_segments()[pb], axis=1)
     out = [k for chain in limb_chains(model)[0] for k in chain[2:]
            if length[k] < max_ratio * length[chain[0]]]
     return np.asarray(out, dtype=np.int64)

@@ -506,7 +506,7 @@ def swapped_limbs(model, skeleton, deltas, pairs):
     from ..rotations import rotation_between
 
     pb = model.posing_bones
-    rest = skeleton.rest_tails - skeleton.rest_heads
+    rest = skeleton.rest_segments()
     new = np.array(deltas, float)
     for ch_a, ch_b in pairs:
         for ka, kb in zip(ch_a, ch_b):
@@ -537,7 +537,7 @@ def grafted_limbs(model, skeleton, deltas, donor, chains):
 def limb_directions(model, skeleton, deltas, chain):
     """(n, 3) unit directions of the posing bones below ``chain[0]`` (view frame)."""
     pb = model.posing_bones[subtree_slots(model, chain[0])]
-    rest = skeleton.rest_tails[pb] - skeleton.rest_heads[pb]
+    rest = skeleton.rest_segments()[pb]
     d = np.einsum("bij,bj->bi", deltas[pb], rest)
     return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
 
@@ -552,7 +552,7 @@ def depth_flipped_limb(model, skeleton, deltas, chain):
     from ..rotations import rotation_between
 
     pb = model.posing_bones
-    rest = skeleton.rest_tails - skeleton.rest_heads
+    rest = skeleton.rest_segments()
     new = np.array(deltas, float)
     flip = np.array([1.0, -1.0, 1.0])
     for k in chain:
