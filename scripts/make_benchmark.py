@@ -110,6 +110,25 @@ CHARACTERS = {
     ),
 }
 
+# held out: never used in tuning (see HOLDOUT_POSES)
+_RIG_EVAL = ["torso_joint_1", "torso_joint_2", "torso_joint_3", "neck_joint_1", "neck_joint_2",
+             "arm_joint_L_1", "arm_joint_L_2", "arm_joint_L_3",
+             "arm_joint_R_1", "arm_joint_R_2", "arm_joint_R_3",
+             "leg_joint_L_1", "leg_joint_L_2", "leg_joint_L_3", "leg_joint_L_5",
+             "leg_joint_R_1", "leg_joint_R_2", "leg_joint_R_3", "leg_joint_R_5"]
+CHARACTERS["riggedfigure"] = dict(
+    path="assets/khronos/RiggedFigure/RiggedFigure.glb", clips=None,
+    base_yaw=0.0,           # faces -Y (toe joints lie at -Y of the ankles)
+    eval_bones=_RIG_EVAL,
+    limbs={"arms": [["arm_joint_L_1", "arm_joint_L_2"], ["arm_joint_R_1", "arm_joint_R_2"]],
+           "legs": [["leg_joint_L_1", "leg_joint_L_2"], ["leg_joint_R_1", "leg_joint_R_2"]]},
+    hide={"lower legs": ["leg_joint_L_2", "leg_joint_L_3", "leg_joint_L_5",
+                         "leg_joint_R_2", "leg_joint_R_3", "leg_joint_R_5"],
+          "left forearm": ["arm_joint_L_2", "arm_joint_L_3"],
+          "right forearm": ["arm_joint_R_2", "arm_joint_R_3"]},
+    flicks=["neck_joint_2", "torso_joint_3", "torso_joint_1"],
+)
+
 # -- poses: (character, clip, frame, yaw_deg, pitch_deg) ---------------------------------
 POSES = [
     ("knight", "Throw", 20, 30.0, -5.0),
@@ -145,6 +164,33 @@ POSES = [
     ("fox", "Survey", 66, -55.0, -6.0),
 ]
 
+# The held-out set (``--set holdout`` -> benchmarks/holdout/): a character no solver setting
+# was ever measured on (RiggedFigure), and clip/character pairs, frames and views the main
+# set does not have. It answers "does it hold on drawings the project does not have": run
+# it to check a change, never to tune one.
+HOLDOUT_POSES = [
+    ("riggedfigure", "Anim_0", 5, 30.0, -4.0),
+    ("riggedfigure", "Anim_0", 12, -40.0, 6.0),
+    ("riggedfigure", "Anim_0", 20, 50.0, 2.0),
+    ("riggedfigure", "Anim_0", 27, -20.0, -7.0),
+    ("knight", "Idle_B", 30, 35.0, 3.0),
+    ("knight", "Interact", 20, -30.0, -5.0),
+    ("knight", "Spawn_Ground", 20, 45.0, 6.0),
+    ("barbarian", "Hit_B", 8, -40.0, 4.0),
+    ("barbarian", "Use_Item", 25, 30.0, -6.0),
+    ("barbarian", "Death_B", 20, 10.0, 8.0),
+    ("mage", "Death_A", 10, 35.0, -3.0),
+    ("mage", "Spawn_Ground", 8, -20.0, 5.0),
+    ("mage", "Hit_B", 12, 50.0, -2.0),
+    ("cesiumman", "Anim_0", 14, 35.0, 4.0),
+    ("cesiumman", "Anim_0", 33, -50.0, -6.0),
+    ("fox", "Survey", 50, 40.0, 3.0),
+    ("fox", "Walk", 20, -55.0, -4.0),
+    ("fox", "Run", 10, 50.0, 6.0),
+]
+SETS = {"main": (POSES, ROOT / "benchmarks" / "cases"),
+        "holdout": (HOLDOUT_POSES, ROOT / "benchmarks" / "holdout" / "cases")}
+
 MARGIN = 0.06          # of the drawing's larger side
 FIG_H_SVG = 500.0      # rest height of each character in SVG units (sets its scale s)
 PROPORTION_VARIANTS = [("arms", 1.3), ("legs", 0.7), ("arms", 0.7), ("legs", 1.3)]
@@ -162,10 +208,10 @@ def case_name(char, clip, frame, pert):
     return f"{char}_{clip.lower().replace('-', '_')}_f{int(frame):03d}_{pert}"
 
 
-def plan_cases():
+def plan_cases(poses=None):
     """[(pose index, perturbation)] — each pose: clean + two perturbations in rotation."""
     plan = []
-    for i, pose in enumerate(POSES):
+    for i, pose in enumerate(POSES if poses is None else poses):
         plan.append((i, "clean"))
         plan.append((i, PERTURBATIONS[(2 * i) % 4]))
         plan.append((i, PERTURBATIONS[(2 * i + 1) % 4]))
@@ -177,20 +223,21 @@ def _project(P, s):
     return np.stack([P[:, 0] / s, -P[:, 2] / s], axis=1)
 
 
-def generate(out_dir, only=None, log=print):
+def generate(out_dir, only=None, log=print, poses=None):
     from benchlib.contours import visible_contours
     from benchlib.scene import Character
 
+    poses = POSES if poses is None else poses
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    plan = plan_cases()
+    plan = plan_cases(poses)
     manifest = []
     characters = {}
     counters = {}
     for key, cfg in CHARACTERS.items():
         if only and key not in only:
             continue
-        items = [(i, p) for i, p in plan if POSES[i][0] == key]
+        items = [(i, p) for i, p in plan if poses[i][0] == key]
         if not items:
             continue
         t0 = time.time()
@@ -216,7 +263,7 @@ def generate(out_dir, only=None, log=print):
             f"{rest_h:.3f}, scale {s}")
         cache = {}
         for i, pert in items:
-            _, clip, frame, yaw, pitch = POSES[i]
+            _, clip, frame, yaw, pitch = poses[i]
             name = case_name(key, clip, frame, pert)
             rng = np.random.default_rng(seed_of(name))
             char.set_pose(clip, frame, yaw, pitch, cfg["base_yaw"])
@@ -324,22 +371,26 @@ def overview_sheet(out_dir, manifest, characters, png):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "cases"))
+    ap.add_argument("--set", default="main", choices=sorted(SETS),
+                    help="main: the benchmark; holdout: drawings kept out of all tuning")
+    ap.add_argument("--out", default=None, help="default: the set's cases folder")
     ap.add_argument("--only", default=None, help="comma-separated character keys")
     ap.add_argument("--sheet", default=None, help="also write an overview PNG of the cases "
                     "with their true skeletons")
     args = ap.parse_args(argv)
     only = set(args.only.split(",")) if args.only else None
     t0 = time.time()
-    out = Path(args.out)
+    poses, default_out = SETS[args.set]
+    out = Path(args.out) if args.out else default_out
     if only is None and out.exists():
         for f in list(out.glob("*.svg")) + list(out.glob("*.json")):
             f.unlink()
-    manifest, characters = generate(out, only)
+    manifest, characters = generate(out, only, poses=poses)
     manifest.sort(key=lambda e: e["name"])
     if only is None:
         with open(out.parent / "manifest.json", "w") as f:
-            json.dump({"generator": "scripts/make_benchmark.py", "characters": characters,
+            json.dump({"generator": "scripts/make_benchmark.py --set " + args.set,
+                       "characters": characters,
                        "cases": manifest}, f, indent=1)
             f.write("\n")
     if args.sheet:
