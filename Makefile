@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test extension benchmark bench-cases clean
+.PHONY: demo test extension benchmark benchmark-holdout bench-cases clean
 
 $(STAMP): requirements.txt
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "Python 3.11 is needed (set PYTHON=/path/to/python3.11)"; exit 2; }
@@ -25,8 +25,15 @@ extension: $(STAMP)
 benchmark: $(STAMP)
 	$(PY) scripts/benchmark.py
 
+# the held-out drawings (benchmarks/holdout/): a check of a change, never a tuning target
+benchmark-holdout: $(STAMP)
+	$(PY) scripts/benchmark.py --cases-dir benchmarks/holdout/cases \
+		--out benchmarks/holdout/REPORT.md --results benchmarks/holdout/results.json \
+		--sheets-dir benchmarks/holdout/sheets
+
 bench-cases: $(STAMP)
 	$(PY) scripts/make_benchmark.py
+	$(PY) scripts/make_benchmark.py --set holdout
 
 clean:
 	rm -rf build dist out

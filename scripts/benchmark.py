@@ -351,12 +351,12 @@ The ground-truth benchmark of CONVENTIONS §4–5, following the paper's §8 val
 animation-clip poses of rigged characters, drawn as their visible occluding contours, posed
 back from the drawing by the solver, and compared with the true pose.
 
-Regenerate: `python scripts/make_benchmark.py` (the cases, deterministic) and
-`python scripts/benchmark.py` (this file, `benchmarks/results.json` and the contact sheets).
+{set_note}Regenerate: `python scripts/make_benchmark.py{make_args}` (the cases, deterministic) and
+`python scripts/benchmark.py{run_args}` (this file, the results JSON and the contact sheets).
 
 ## The cases
 
-`benchmarks/cases/` holds {n_cases} cases ({per_char}). Each pose is a clip frame of the
+`{cases_dir}/` holds {n_cases} cases ({per_char}). Each pose is a clip frame of the
 character, turned to a descriptive view (yaw within ±60° of facing the viewer — the Fox
 uses |yaw| 45–60° so that its body is seen from the side —, pitch within ±10°). The
 drawing is the set of visible occluding contours of the deformed meshes seen along world +Y:
@@ -426,21 +426,33 @@ def _git_rev():
         return "unknown"
 
 
-def write_markdown(path, rows, cases, methods, pattern, elapsed, jobs, sheets, cli_rows=()):
+HOLDOUT_NOTE = """This is the **held-out set** (`make benchmark-holdout`): RiggedFigure, a character no
+solver setting was measured on, and clip/frame/view poses of the other characters that the
+main benchmark (`BENCHMARKS.md`) does not have. It checks a change; nothing is tuned on it.
+
+"""
+
+
+def write_markdown(path, rows, cases, methods, pattern, elapsed, jobs, sheets, cli_rows=(),
+                   cases_dir=CASES_DIR, extra_args=""):
     per_char = {}
     for c in cases:
         per_char[c["char_key"]] = per_char.get(c["char_key"], 0) + 1
     per_char_s = ", ".join(f"{k} {v}" for k, v in sorted(per_char.items()))
     base = [r.get("base_mb") for r in rows if r.get("base_mb")]
+    holdout = Path(cases_dir).resolve() == (ROOT / "benchmarks" / "holdout" / "cases").resolve()
     text = MD_INTRO.format(n_cases=len(cases), per_char=per_char_s,
-                           base_mb=f"{min(base):.0f}" if base else "–")
+                           base_mb=f"{min(base):.0f}" if base else "–",
+                           set_note=HOLDOUT_NOTE if holdout else "",
+                           make_args=" --set holdout" if holdout else "", run_args=extra_args,
+                           cases_dir=os.path.relpath(Path(cases_dir).resolve(), ROOT))
     chars = sorted(per_char)
     perts = [p for p in PERTURBATION_ORDER if any(c["gt"]["perturbation"] == p for c in cases)]
     perts += sorted({c["gt"]["perturbation"] for c in cases} - set(perts))
     text += "\n## Results\n\n"
     text += f"Solver: commit `{_git_rev()}`. "
     text += (f"Run: `python scripts/benchmark.py --methods {','.join(methods)}"
-             + (f" --cases '{pattern}'" if pattern != "*" else "") + f" --jobs {jobs}`, "
+             + (f" --cases '{pattern}'" if pattern != "*" else "") + f" --jobs {jobs}{extra_args}`, "
              f"{len(cases)} cases, {elapsed:.0f} s wall on {os.cpu_count()} cores.\n\n")
     errs = [r for r in rows if r.get("error")]
     text += "### Overall\n\n" + table(rows, methods) + "\n\n"
@@ -532,7 +544,15 @@ def main(argv=None):
                              for r in sorted(rows, key=lambda r: (r["method"], r["name"]))]}),
                   f, indent=1)
         f.write("\n")
-    write_markdown(args.out, rows, cases, methods, args.cases, elapsed, args.jobs, sheets, cli_rows)
+    extra = "".join(f" {flag} {os.path.relpath(Path(value).resolve(), ROOT)}"
+                    for flag, value, default in (
+                        ("--cases-dir", args.cases_dir, CASES_DIR),
+                        ("--out", args.out, ROOT / "BENCHMARKS.md"),
+                        ("--results", args.results, ROOT / "benchmarks" / "results.json"),
+                        ("--sheets-dir", args.sheets_dir, ROOT / "benchmarks" / "sheets"))
+                    if Path(value).resolve() != Path(default).resolve())
+    write_markdown(args.out, rows, cases, methods, args.cases, elapsed, args.jobs, sheets, cli_rows,
+                   cases_dir=args.cases_dir, extra_args=extra)
     for m in methods:
         a = M.aggregate([r for r in rows if r["method"] == m])
         print(f"{m:>10}: PCK@0.05 {_fmt(a.get('pck05'), 'pct')}  angle {_fmt(a.get('angle_mean'), 'deg')}"

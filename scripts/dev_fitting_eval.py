@@ -156,6 +156,30 @@ session 6's 0.830 0.807 0.26, perturbed/2 --first 0 0.813 0.733 0.23):
     the benchmark measured the Fox and CesiumMan below this script (fox_run_f017 0.43 vs
       0.61): the Blender write-back kept the clip's hips location at frame 1; fixed in the
       pose writer (c0d88ba), the two now agree
+Measured 2026-12-16, session 8 (same starts; clean PCK depth success; baseline f2bff07:
+clean 0.829 0.799 0.32, --first 1 0.697 0.741 0.06):
+
+    KayKit wrists: every clip pose keeps the wrist within 3 deg of its rest bend to the
+      forearm; the fits turned them 40-160 deg (wrist the worst bone: mean error 52 deg,
+      18 of 36 over 45). A stub prior in the LM and the ranking energy (wrists and hands,
+      stub_weight per rad^2): 0.01: clean 0.836 0.799 0.32 (wrists 56/49 -> 41/45 deg, but
+      upper and lower arms 3-9 deg worse); 0.04: 0.826 0.810 0.32: the search lands
+      elsewhere, not adopted. Straightening the stubs of the saved fits after the search,
+      each limb kept when its energy rises less than tau: clean tau 0.002 0.799 0.32,
+      0.006 0.807 0.32, 0.01 0.813 0.35, 0.015 0.818 0.35, always 0.818 0.35 (PCK 0.829
+      throughout: the hand is inside PCK's radius); --first 1: 0.697 0.741 0.06 -> 0.695
+      0.736 0.06 at every tau (no gain on the perturbed half). CesiumMan's feet (also
+      short) rise 0.011-0.08 and stay. Adopted at tau 0.01 (the benchmark confirms: clean
+      depth 79.9 -> 81.3%, success 32.3 -> 35.5%)
+    limb moves on the bones' rest segments instead of their axes (the Fox's and
+      CesiumMan's glTF axes stand 60-150 deg off the limbs; KayKit identical to the bit):
+      CesiumMan (18, --pert all) clean 0.840 -> 0.847 depth 0.925 -> 0.944, perturbed
+      0.740 -> 0.760; Fox (21) clean 0.786 -> 0.770, perturbed 0.747 -> 0.753, depth
+      0.853 -> 0.880 (baselines: the benchmark at d6f8e74). Adopted as a correction
+    CesiumMan f020/f029's failure (feet 0.24-0.29 H off with the silhouette matched, the
+      truth's energy lower): not a left/right leg swap -- swapping the fit's legs (or the
+      truth's) costs 0.06-0.35 because the hips stand 30 units apart in 2D at 45-55 deg
+      yaw; left open
 """
 
 import argparse
