@@ -180,6 +180,18 @@ clean 0.829 0.799 0.32, --first 1 0.697 0.741 0.06):
       truth's energy lower): not a left/right leg swap -- swapping the fit's legs (or the
       truth's) costs 0.06-0.35 because the hips stand 30 units apart in 2D at 45-55 deg
       yaw; left open
+    limb depth flips per bone: the hop's hinge flips (each bone of a hinge mirrored through
+      the picture plane on its own, or with what is below) offered at every limb's first
+      joint (elbows, knees), not only at backward folds (clean KayKit upper/lower arms:
+      7 bones in 2D within 15 deg of the truth but with the wrong depth sign).
+      hop_limb_bone_flips, baseline 90bc64f -> on (PCK depth success, angle mean/median):
+      clean 0.826 0.818 0.35 27.2/15.3 -> 0.833 0.821 0.35 26.4/14.6; perturbed --first 0
+      0.817 0.766 0.19 31.9/19.2 -> 0.817 0.780 0.23 31.2/18.0; --first 1 0.700 0.741 0.06
+      36.9/25.4 -> 0.693 0.744 0.10 36.7/25.4; fit median +0.3 s. Depth, success and angles
+      better in all three, PCK within the spread: adopted
+    the skin simplified by vertex clustering per connected part (for speed: RiggedFigure's
+      130-vertex skin fits in 3.2 s): the KayKit meshes keep 64% of their vertices at a 2%
+      cell and lose closedness (more back faces to rasterise): no speed to gain, dropped
 """
 
 import argparse

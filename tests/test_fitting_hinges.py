@@ -262,3 +262,37 @@ def test_the_fit_straightens_a_stub_only_when_the_drawing_agrees(knight, drawn_t
     else:
         # (the right arm's stubs are straight already: straightening them is a no-op)
         assert np.allclose(out, start, atol=1e-12) and e_out == pytest.approx(e_start, abs=1e-12)
+
+
+@pytest.mark.parametrize("bone_flips", [True, False])
+def test_the_basin_hop_flips_an_upper_arm_in_depth_without_a_folded_elbow(knight, bone_flips):
+    """The drawing has the left upper arm swung 40° toward the viewer and the elbow bent 45°
+    the rest way; the start has the upper arm alone mirrored through the picture plane (the
+    elbow behind the shoulder, bent 125° the rest way: no fold for the hinge flips to see).
+    With ``hop_limb_bone_flips`` (the default) the hop offers the elbow's four depth flips
+    anyway and the fit ends with the upper arm toward the viewer; without them it keeps the
+    start's depth (pinned: both outcomes were checked; energies 0.014 and 0.017)."""
+    from gesture3d_addon.core.fitting import fit_pose_to_drawing
+    from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+    from gesture3d_addon.core.fitting.search import depth_flipped_limb
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    from gesture3d_addon.core.skeleton import build_joint_graph
+    sk, model = knight
+    pairs = hinge_pairs(model, sk)
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    upper, lower = sk.index("upperarm.l"), sk.index("lowerarm.l")
+    i = _pair(sk, pairs, "lowerarm.l")
+    truth = _turned(sk, bind, upper, [0.0, 0.0, np.radians(-40)])
+    truth = _turned(sk, truth, lower, pairs.rest_axis[i] * np.radians(45))
+    slot = {int(b): k for k, b in enumerate(model.posing_bones)}
+    start = depth_flipped_limb(model, sk, truth, [slot[upper]])
+    assert signed_bends(start, pairs)[i] > np.radians(90)          # bent the rest way
+    h0, t0 = forward_kinematics(sk, truth, np.zeros(3))
+    assert (t0[upper] - h0[upper])[1] < -0.1                         # toward the viewer
+    scale = 0.005
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    res = fit_pose_to_drawing(sk, build_joint_graph(sk), drawing, scale, [(start, np.zeros(3))],
+                              options={"hop_limb_bone_flips": bone_flips})
+    h, t = forward_kinematics(sk, res.deltas, res.root_translation)
+    toward_viewer = (t[upper] - h[upper])[1] < 0
+    assert toward_viewer == bone_flips

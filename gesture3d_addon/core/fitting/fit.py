@@ -88,6 +88,8 @@ class FitOptions:
     hinge_weight: float = 0.02          # energy per radian a knee/elbow folds against the rest pre-bend
                                         # (hinges.py); in the energy that ranks and checks, not in LM steps
     hop_hinge_flips: bool = True        # basin hop: each backward-folded hinge offered its depth flips
+    hop_limb_bone_flips: bool = True    # ... and every limb's first joint (elbow, knee) too, folded
+                                        # or not: each bone's depth sign on its own
     hop_pair_search: int = 4            # basin hop: left/right limbs searched together, this many
                                         # proposals each (0: off; search.search_limb_pairs)
     stub_tolerance: float = 0.01        # last step: a limb's stub bones (KayKit wrists and hands,
@@ -609,7 +611,12 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
             if opts.hop_hinge_flips and energy is not None:
                 # a knee or elbow folded backwards: its depth flips (the silhouette hardly
                 # changes) with the hinge term in the energy
-                for i in folded_hinges(d, problem.hinges):
+                flip_at = list(folded_hinges(d, problem.hinges))
+                if opts.hop_limb_bone_flips:
+                    firsts = {ch[0] for ch in chains}
+                    flip_at += [i for i in range(len(problem.hinges))
+                                if problem.hinges.upper_slot[i] in firsts and i not in flip_at]
+                for i in flip_at:
                     flips = hinge_flips(model, skeleton, d, problem.hinges, i)
                     (d, t), e_cur = least_energy([(d, t)] + [(f, t) for f in flips], energy, e_cur)
             if opts.hop_pair_search > 0 and energy is not None:
