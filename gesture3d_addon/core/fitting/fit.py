@@ -101,7 +101,8 @@ class FitOptions:
 @dataclass
 class FitResult:
     """deltas (B, 3, 3), root_translation (3,) (offset-0 drawing frame), joints_3d (J, 3),
-    energy (data energy at ``sigma_eval`` plus the hinge term of the chosen fit), per_start (list of dicts:
+    energy (data energy at ``sigma_eval`` plus the hinge term of the returned pose, after the
+    stub step; ``per_start`` holds each run's before it), per_start (list of dicts:
     start index, initial and final energy, iterations, whether it returned to its start,
     whether it is a basin hop), timings (seconds), best_start."""
 
@@ -514,7 +515,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     ``iterations``; a run that ends above its start returns to it. Then ``hop_rounds``
     basin hops from the best: limb grafts, swaps and depth flips checked with the energy,
     left and right limbs searched together, the limb search, a full refit, kept while it
-    lowers the energy. The lowest energy wins.
+    lowers the energy. The lowest energy wins; last, its stub bones (wrists, hands) go back
+    to their rest bend where the energy allows (:func:`_straighten_stubs`).
     """
     t0 = time.perf_counter()
     if options is None:

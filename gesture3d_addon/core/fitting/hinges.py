@@ -150,7 +150,6 @@ def hinge_flips(model, skeleton, deltas, pairs: HingePairs, i: int) -> list:
             for sel in ([kb], [ka], [ka] + below, below)]
 
 
-
 def stub_slots(model, skeleton, max_ratio: float = 0.5) -> np.ndarray:
     """``(S,) int`` posing slots of the *stub* bones, parents first: from the third bone of a
     limb chain on, bones shorter than ``max_ratio`` × the chain's first bone (the KayKit
