@@ -189,6 +189,20 @@ clean 0.829 0.799 0.32, --first 1 0.697 0.741 0.06):
       0.817 0.766 0.19 31.9/19.2 -> 0.817 0.780 0.23 31.2/18.0; --first 1 0.700 0.741 0.06
       36.9/25.4 -> 0.693 0.744 0.10 36.7/25.4; fit median +0.3 s. Depth, success and angles
       better in all three, PCK within the spread: adopted
+    left/right limbs exchanged (search.exchanged_limbs: each limb aimed at the partner's
+      joints, a 10-iteration refit, then the energy check): CesiumMan f020/f029 had the legs
+      crossed over each other's strokes (the hips nearly coincide in the picture at 45-55
+      deg yaw). Ungated: clean 0.833 -> 0.820 (f020 0.67 -> 1.00, knight_pickup 0.76 ->
+      1.00, but knight_hit 1.00 -> 0.71 and knight_throw 0.90 -> 0.48 at LOWER energies:
+      the KayKit's stubby legs cross over at no cost), --first 1 0.693 -> 0.680. Gated on
+      search.limb_crossing (the truth crosses no pair in any clean case; tried only when the
+      fit's limbs cross and kept only when the crossing drops): clean 0.850 0.824 0.42,
+      --first 0 0.825 0.774 0.23, --first 1 unchanged (no case crossed). mage_throw 1.00 ->
+      0.71: the exchange changed the second hop round's path (0.047 -> 0.130); the hops
+      then also run without exchanges when one was taken, the lower end kept: clean 0.859
+      0.824 0.45 (angle mean/median 25.6/13.6, from 26.4/14.6), --first 0 0.825 0.774 0.23
+      (from 0.817 0.780 0.23), fit median unchanged (only crossed fits pay the second
+      path, up to +4 s). Adopted
     the skin simplified by vertex clustering per connected part (for speed: RiggedFigure's
       130-vertex skin fits in 3.2 s): the KayKit meshes keep 64% of their vertices at a 2%
       cell and lose closedness (more back faces to rasterise): no speed to gain, dropped

@@ -343,6 +343,93 @@ def test_fox_limb_moves_follow_the_limb_segments_not_the_bone_axes(fox_skeleton)
         assert np.allclose(h2[b[i]] - h2[b[0]], h0[a[i]] - h0[a[0]], atol=1e-6 * sk.height)
 
 
+def test_exchanged_limbs_aim_each_leg_at_the_partners_joints(knight_skeleton):
+    from gesture3d_addon.core.fitting.search import exchanged_limbs, mirror_chain_pairs
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    sk, g = knight_skeleton
+    model = build_skin_model(sk)
+    pose = _random_pose(sk, np.random.default_rng(8), 0.5)
+    pb = model.posing_bones
+    legs = next(p for p in mirror_chain_pairs(model, sk)
+                if sk.bone_names[pb[p[0][0]]].startswith("upperleg"))
+    out = exchanged_limbs(model, sk, pose, [legs])
+    seg = sk.rest_segments()
+    h0, _ = forward_kinematics(sk, pose, np.zeros(3))
+    h1, _ = forward_kinematics(sk, out, np.zeros(3))
+    for ch, other in (legs, legs[::-1]):
+        for k, o in zip(ch, other):
+            b = pb[k]
+            goal = h0[pb[o]] + pose[pb[o]] @ seg[pb[o]]        # where the partner bone ends
+            end = h1[b] + out[b] @ seg[b]
+            u, w = end - h1[b], goal - h1[b]
+            # each bone points from its (moved) head straight at the partner's end, its
+            # length kept
+            assert np.allclose(u / np.linalg.norm(u), w / np.linalg.norm(w), atol=1e-9)
+            assert np.linalg.norm(u) == pytest.approx(np.linalg.norm(seg[b]), rel=1e-9)
+    others = [b for b in range(sk.n_bones) if sk.posing[b] and
+              all(b not in pb[model.subtree[c[0]] > 0] for c in legs)]
+    assert np.allclose(out[others], pose[others], atol=1e-12)
+
+
+def test_limb_crossing_is_zero_on_own_sides_and_positive_when_crossed(knight_skeleton):
+    from gesture3d_addon.core.fitting.search import (exchanged_limbs, limb_crossing,
+                                                     mirror_chain_pairs)
+    sk, g = knight_skeleton
+    model = build_skin_model(sk)
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    pose = _random_pose(sk, np.random.default_rng(2), 0.2)
+    for pair in mirror_chain_pairs(model, sk):
+        assert limb_crossing(model, sk, bind, pair) == 0.0
+        assert limb_crossing(model, sk, pose, pair) == 0.0
+        # each limb aimed at its partner's joints: every joint past the partner's
+        assert limb_crossing(model, sk, exchanged_limbs(model, sk, pose, [pair]), pair) > 0.5
+
+
+def test_the_basin_hop_uncrosses_legs_that_took_each_others_strokes():
+    """CesiumMan seen at 55° yaw with a walking stride (left thigh forward, right back and
+    its knee bent); the start has the legs crossed over onto each other's joints
+    (:func:`exchanged_limbs`: almost the same silhouette, the hips nearly coincide in the
+    picture). With the hop's exchanges (the default) the fit ends with the left foot where
+    the truth's left foot is, at a lower energy than without them; without, the feet stay
+    swapped (pinned: both outcomes were checked)."""
+    import bpy
+    from conftest import CESIUM_MAN
+    from gesture3d_addon.blender.character import find_armature, import_character, skeleton_from_armature
+    from gesture3d_addon.core.fitting.search import exchanged_limbs, mirror_chain_pairs, turned_body
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    from gesture3d_addon.core.skeleton import build_joint_graph
+    from test_fitting_hinges import _turned
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    sk = skeleton_from_armature(find_armature(import_character(CESIUM_MAN)))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    model = build_skin_model(sk)
+    pb = model.posing_bones
+    truth = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    truth = _turned(sk, truth, sk.index("leg_joint_L_1"), [np.radians(30), 0.0, 0.0])
+    truth = _turned(sk, truth, sk.index("leg_joint_R_1"), [np.radians(-30), 0.0, 0.0])
+    truth = _turned(sk, truth, sk.index("leg_joint_R_2"), [np.radians(-40), 0.0, 0.0])
+    truth = turned_body(model, sk, truth, [0.0, 0.0, np.radians(55)])
+    legs = next(p for p in mirror_chain_pairs(model, sk)
+                if sk.bone_names[pb[p[0][0]]].startswith("leg_joint"))
+    start = exchanged_limbs(model, sk, truth, [legs])
+    scale = 0.003
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    g = build_joint_graph(sk)
+    left, right = sk.index("leg_joint_L_3"), sk.index("leg_joint_R_3")
+    h_true, _ = forward_kinematics(sk, truth, np.zeros(3))
+    feet, energies = {}, {}
+    for ex in (10, 0):
+        res = fit_pose_to_drawing(sk, g, drawing, scale, [(start, np.zeros(3))],
+                                  options={"hop_exchanges": ex})
+        h, _ = forward_kinematics(sk, res.deltas, res.root_translation)
+        feet[ex] = (np.linalg.norm(h[left] - h_true[left]) / sk.height,
+                    np.linalg.norm(h[left] - h_true[right]) / sk.height)
+        energies[ex] = res.energy
+    assert feet[10][0] < 0.05 < feet[10][1]          # on the truth's left foot
+    assert feet[0][1] < feet[0][0]                   # without: nearer the right foot
+    assert energies[10] < energies[0]
+
+
 def test_grafted_limbs_take_the_donor_limb_relative_to_its_parent(knight_skeleton):
     from gesture3d_addon.core.fitting.search import grafted_limbs, limb_chains, subtree_slots
     sk, g = knight_skeleton

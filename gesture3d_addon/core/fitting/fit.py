@@ -82,6 +82,10 @@ class FitOptions:
     search_beam: int = 8                # first-bone directions searched further (0: all, jointly)
     hop_rounds: int = 2                 # limb search + fit again from the best fit, kept when lower
     hop_swaps: bool = True              # ... after trying left/right limb swaps
+    hop_exchanges: int = 10             # ... and left/right limbs that cross over each other
+                                        # (search.limb_crossing) aimed at each other's joints
+                                        # (search.exchanged_limbs), refitted this many LM
+                                        # iterations before the energy decides (0: off)
     hop_depth_flips: bool = True        # ... and each limb mirrored through the picture plane
     hop_grafts: bool = True             # ... and limbs taken over from the other fits and starts
     graft_min_turn_deg: float = 15.0    # a donor limb is tried only when a bone of it differs this much
@@ -513,8 +517,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     energy-checked and the plain search); every start runs ``coarse_iterations`` LM
     iterations; the ``keep_starts`` best (by the data energy at ``sigma_eval``) continue to
     ``iterations``; a run that ends above its start returns to it. Then ``hop_rounds``
-    basin hops from the best: limb grafts, swaps and depth flips checked with the energy,
-    left and right limbs searched together, the limb search, a full refit, kept while it
+    basin hops from the best: limb grafts, swaps, exchanges of crossed-over limbs (after a
+    short refit) and depth flips checked with the energy, left and right limbs searched
+    together, the limb search, a full refit, kept while it
     lowers the energy. The lowest energy wins; last, its stub bones (wrists, hands) go back
     to their rest bend where the energy allows (:func:`_straighten_stubs`).
     """
@@ -531,9 +536,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     problem = _Problem(skeleton, model, drawing, scale, opts)
     t1 = time.perf_counter()
     starts = [(np.asarray(d, float), np.asarray(t, float)) for d, t in initial_poses]
-    from .search import (DistanceField, depth_flipped_limb, grafted_limbs, least_energy,
-                         limb_chains, limb_directions, mirror_chain_pairs, search_limb_pairs,
-                         search_limbs, swapped_limbs)
+    from .search import (DistanceField, depth_flipped_limb, exchanged_limbs, grafted_limbs,
+                         least_energy, limb_chains, limb_crossing, limb_directions,
+                         mirror_chain_pairs, search_limb_pairs, search_limbs, swapped_limbs)
     field = energy = None
     if opts.search != "none":
         field = DistanceField(drawing)
@@ -579,15 +584,18 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
         partner_chains = mirror_chain_pairs(model, skeleton)
         pairs = partner_chains if opts.hop_swaps else []
         chains = limb_chains(model)[0]
-        for _ in range(opts.hop_rounds):
-            br = runs[best]
+
+        def hop_round(pool, best, with_exchanges):
+            """One basin hop from ``pool[best]`` (the other runs of ``pool`` lend limbs):
+            ``(refitted run, whether a left/right exchange was taken)``."""
+            br = pool[best]
             d, t = br.d, br.t
             e_cur = None
             if opts.hop_grafts and energy is not None:
                 # limbs taken over from the other fits and the searched starts, limb by limb
                 # (fits from different starts often get different limbs right); a donor limb
                 # is tried when it differs from the current one and from those tried
-                donors = [r.d for i, r in enumerate(runs) if i != best and r.ev is not None]
+                donors = [r.d for i, r in enumerate(pool) if i != best and r.ev is not None]
                 donors += [r.init[0] for r in runs[:len(starts)]]
                 cos_min = np.cos(np.radians(opts.graft_min_turn_deg))
                 for ch in chains:
@@ -606,6 +614,24 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
                 if len(pairs) > 1:
                     swaps.append(swapped_limbs(model, skeleton, d, pairs))
                 (d, t), e_cur = least_energy([(d, t)] + [(sw, t) for sw in swaps], energy, e_cur)
+            exchanged = False
+            if pairs and energy is not None and opts.hop_exchanges > 0 and with_exchanges:
+                # legs seen from the side: the hips nearly coincide in the picture and the
+                # legs can exchange strokes; the exchanged pose is only near the strokes
+                # until refitted, so a short refit comes before the energy check. Only an
+                # exchange that uncrosses the limbs is tried (the energy alone lets stubby
+                # legs cross over each other)
+                for p in pairs:
+                    crossing = limb_crossing(model, skeleton, d, p)
+                    if crossing <= 0:
+                        continue
+                    x = _Run(problem, exchanged_limbs(model, skeleton, d, [p]), t)
+                    x.sigma = opts.search_sigma
+                    x.set_visibility(opts.visibility)
+                    x.iterate(opts.hop_exchanges)
+                    if limb_crossing(model, skeleton, x.d, p) < crossing:
+                        (d, t), e_cur = least_energy([(d, t), (x.d, x.t)], energy, e_cur)
+                        exchanged |= d is x.d
             if opts.hop_depth_flips and energy is not None:
                 for ch in chains:
                     (d, t), e_cur = least_energy(
@@ -636,9 +662,35 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
             hop.set_visibility(opts.visibility)
             hop.iterate(opts.iterations)
             hop.settle()
-            e = hop.eval_energy()
-            if not e < energies[best] - 1e-9:
-                break
+            return hop, exchanged
+
+        def hop_rounds(with_exchanges):
+            """Up to ``hop_rounds`` hops from the best fit, each kept while it lowers the
+            energy: ``(kept runs, their energies, whether an exchange was taken)``."""
+            pool, values, cur = list(runs), list(energies), best
+            kept, took = [], False
+            for _ in range(opts.hop_rounds):
+                hop, exchanged = hop_round(pool, cur, with_exchanges)
+                took |= exchanged
+                e = hop.eval_energy()
+                if not e < values[cur] - 1e-9:
+                    break
+                pool.append(hop)
+                values.append(e)
+                cur = len(pool) - 1
+                kept.append((hop, e))
+            return kept, took
+
+        kept, took = hop_rounds(True)
+        if took:
+            # an exchange changes the path of the later moves and rounds: the hops also
+            # run without exchanges and the lower end is kept (rare: only limbs that cross
+            # over each other are exchanged)
+            plain, _ = hop_rounds(False)
+            last = kept[-1][1] if kept else energies[best]
+            if plain and plain[-1][1] < last:
+                kept = plain
+        for hop, e in kept:
             runs.append(hop)
             energies.append(e)
             best = len(runs) - 1

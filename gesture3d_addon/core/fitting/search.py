@@ -517,6 +517,63 @@ def swapped_limbs(model, skeleton, deltas, pairs):
     return propagate_deltas(skeleton, new)
 
 
+def exchanged_limbs(model, skeleton, deltas, pairs):
+    """Deltas with every pair's chains trading places: each bone of chain a turns (smallest
+    rotation, the bones below it following) to point from its posed head at the posed end
+    of its partner in chain b, top down, and b likewise at a's (both from ``deltas``).
+
+    Unlike :func:`swapped_limbs` (the partners trade directions, so each limb keeps its own
+    side), the limbs cross over to each other's joints: seen from the side the hips almost
+    coincide in the picture, so two legs can exchange their strokes with the silhouette kept
+    and only the occlusions (which leg is nearer) tell them apart."""
+    from ..kinematics import forward_kinematics
+    from ..rotations import rotation_between
+
+    pb = model.posing_bones
+    seg = skeleton.rest_segments()
+    zero = np.zeros(3)
+    h0, _ = forward_kinematics(skeleton, deltas, zero)
+    new = np.array(deltas, float)
+    for ch_a, ch_b in pairs:
+        for ch, other in ((ch_a, ch_b), (ch_b, ch_a)):
+            goals = [h0[pb[k]] + deltas[pb[k]] @ seg[pb[k]] for k in other]
+            for k, goal in zip(ch, goals):
+                b = pb[k]
+                heads, _ = forward_kinematics(skeleton, propagate_deltas(skeleton, new), zero)
+                want = goal - heads[b]
+                if np.linalg.norm(want) < 1e-9:
+                    continue
+                G = rotation_between(new[b] @ seg[b], want)
+                below = pb[subtree_slots(model, k)]
+                new[below] = G @ new[below]
+    return propagate_deltas(skeleton, new)
+
+
+def limb_crossing(model, skeleton, deltas, pair) -> float:
+    """How far a pair's limbs cross over each other: the sum, over the chains' joints (the
+    ends of their bones), of how far limb a's joint lies past limb b's along the left-right
+    axis the parent carries (rest: from b's first head to a's), in a's chain lengths; 0 when
+    no joint crosses.
+
+    On the benchmark's clean poses no arm or leg joint crosses its partner (the closest
+    stays 0.22 chain lengths on its own side); a pose whose legs exchanged strokes does."""
+    from ..kinematics import forward_kinematics
+
+    pb, ps = model.posing_bones, model.parent_slot
+    ch_a, ch_b = pair
+    seg = skeleton.rest_segments()
+    heads, _ = forward_kinematics(skeleton, deltas, np.zeros(3))
+    a0, b0 = pb[ch_a[0]], pb[ch_b[0]]
+    axis = skeleton.rest_heads[a0] - skeleton.rest_heads[b0]
+    if ps[ch_a[0]] >= 0:
+        axis = deltas[pb[ps[ch_a[0]]]] @ axis
+    axis = axis / max(np.linalg.norm(axis), 1e-12)
+    ends = lambda ch: np.array([heads[pb[k]] + deltas[pb[k]] @ seg[pb[k]] for k in ch])  # noqa: E731
+    sep = (ends(ch_a) - ends(ch_b)) @ axis
+    length = sum(np.linalg.norm(seg[pb[k]]) for k in ch_a)
+    return float(np.maximum(-sep, 0.0).sum() / max(length, 1e-12))
+
+
 def grafted_limbs(model, skeleton, deltas, donor, chains):
     """Deltas with each limb of ``chains`` (the subtree of its first slot) posed as in
     ``donor`` relative to the limb's parent slot: ``new_b = Δ_parent · donor_parentᵀ ·
