@@ -555,8 +555,8 @@ def limb_crossing(model, skeleton, deltas, pair) -> float:
     axis the parent carries (rest: from b's first head to a's), in a's chain lengths; 0 when
     no joint crosses.
 
-    On the benchmark's clean poses no arm or leg joint crosses its partner (the closest
-    stays 0.22 chain lengths on its own side); a pose whose legs exchanged strokes does."""
+    On the benchmark's 31 clean poses it is 0 for all 62 pairs of arms and legs (the Fox's
+    included); a fit whose legs took each other's strokes has it above 0."""
     from ..kinematics import forward_kinematics
 
     pb, ps = model.posing_bones, model.parent_slot
