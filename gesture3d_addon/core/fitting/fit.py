@@ -519,9 +519,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     ``iterations``; a run that ends above its start returns to it. Then ``hop_rounds``
     basin hops from the best: limb grafts, swaps, exchanges of crossed-over limbs (after a
     short refit) and depth flips checked with the energy, left and right limbs searched
-    together, the limb search, a full refit, kept while it
-    lowers the energy. The lowest energy wins; last, its stub bones (wrists, hands) go back
-    to their rest bend where the energy allows (:func:`_straighten_stubs`).
+    together, the limb search, a full refit, kept while it lowers the energy. The lowest
+    energy wins; last, its stub bones (wrists, hands) go back to their rest bend where the
+    energy allows (:func:`_straighten_stubs`).
     """
     t0 = time.perf_counter()
     if options is None:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics import propagate_deltas
-from .search import depth_flipped_limb, limb_chains, subtree_slots
+from .search import _turn_chain, depth_flipped_limb, limb_chains, subtree_slots
 
 
 @dataclass
@@ -173,9 +173,7 @@ def straightened_stubs(model, skeleton, deltas, slots) -> np.ndarray:
     with the limb as in the bind pose; the bones below a stub turn with it, every other bone
     is unchanged."""
     pb, ps = model.posing_bones, model.parent_slot
-    new = np.array(deltas, float)
+    new = propagate_deltas(skeleton, np.array(deltas, float))
     for k in slots:
-        G = new[pb[ps[k]]] @ new[pb[k]].T
-        below = pb[np.flatnonzero(model.subtree[k] > 0)]
-        new[below] = G @ new[below]
-    return propagate_deltas(skeleton, new)
+        new = _turn_chain(model, skeleton, new, k, None, new[pb[ps[k]]] @ new[pb[k]].T, None)
+    return new

@@ -533,20 +533,25 @@ def exchanged_limbs(model, skeleton, deltas, pairs):
     seg = skeleton.rest_segments()
     zero = np.zeros(3)
     h0, _ = forward_kinematics(skeleton, deltas, zero)
-    new = np.array(deltas, float)
+    new = propagate_deltas(skeleton, np.array(deltas, float))
     for ch_a, ch_b in pairs:
         for ch, other in ((ch_a, ch_b), (ch_b, ch_a)):
-            goals = [h0[pb[k]] + deltas[pb[k]] @ seg[pb[k]] for k in other]
+            goals = _segment_ends(model, seg, deltas, h0, other)
             for k, goal in zip(ch, goals):
                 b = pb[k]
-                heads, _ = forward_kinematics(skeleton, propagate_deltas(skeleton, new), zero)
+                heads, _ = forward_kinematics(skeleton, new, zero)
                 want = goal - heads[b]
                 if np.linalg.norm(want) < 1e-9:
                     continue
-                G = rotation_between(new[b] @ seg[b], want)
-                below = pb[subtree_slots(model, k)]
-                new[below] = G @ new[below]
-    return propagate_deltas(skeleton, new)
+                new = _turn_chain(model, skeleton, new, k, None,
+                                  rotation_between(new[b] @ seg[b], want), None)
+    return new
+
+
+def _segment_ends(model, seg, deltas, heads, chain):
+    """``(n, 3)``: where each bone of ``chain`` (slots) ends, its posed head plus its rest
+    segment ``seg (B, 3)`` (:meth:`Skeleton.rest_segments`) turned by its delta."""
+    return np.array([heads[b] + deltas[b] @ seg[b] for b in model.posing_bones[list(chain)]])
 
 
 def limb_crossing(model, skeleton, deltas, pair) -> float:
@@ -568,8 +573,8 @@ def limb_crossing(model, skeleton, deltas, pair) -> float:
     if ps[ch_a[0]] >= 0:
         axis = deltas[pb[ps[ch_a[0]]]] @ axis
     axis = axis / max(np.linalg.norm(axis), 1e-12)
-    ends = lambda ch: np.array([heads[pb[k]] + deltas[pb[k]] @ seg[pb[k]] for k in ch])  # noqa: E731
-    sep = (ends(ch_a) - ends(ch_b)) @ axis
+    sep = (_segment_ends(model, seg, deltas, heads, ch_a)
+           - _segment_ends(model, seg, deltas, heads, ch_b)) @ axis
     length = sum(np.linalg.norm(seg[pb[k]]) for k in ch_a)
     return float(np.maximum(-sep, 0.0).sum() / max(length, 1e-12))
 
