@@ -247,9 +247,9 @@ def pipeline_result(case, sk, g, drawing, scale, n_alt=2):
     return out
 
 
-def bind_starts(sk, g, drawing, scale, yaws=YAWS_DEG):
+def bind_starts(sk, g, drawing, scale, yaws=YAWS_DEG, centre="joints"):
     from gesture3d_addon.core.fitting import bind_starts as _bs
-    return _bs(sk, g, drawing, scale, yaws)
+    return _bs(sk, g, drawing, scale, yaws, centre=centre)
 
 
 def truth_start(sk, c):
@@ -277,6 +277,10 @@ def main():
     ap.add_argument("--opt", default="")
     ap.add_argument("--json", default="")
     ap.add_argument("--yaws", default="-60,-30,0,30,60")
+    ap.add_argument("--centre", default="joints", choices=("joints", "skin"),
+                    help="how the bind starts are placed on the drawing (bind_starts)")
+    ap.add_argument("--restart", default="", choices=("", "skin", "joints"),
+                    help="a second fit from the bind poses centred this way (the pipeline: skin)")
     ap.add_argument("--every", type=int, default=1, help="take every n-th case")
     ap.add_argument("--first", type=int, default=0, help="... starting from this one")
     ap.add_argument("--save", default="", help="pickle every fit (deltas, t, joints) to this folder")
@@ -309,12 +313,14 @@ def main():
             starts.append(ts)
             init = init or ts
         if "bind" in kinds:
-            bs = bind_starts(sk, g, drawing, s, [float(y) for y in a.yaws.split(",")])
+            bs = bind_starts(sk, g, drawing, s, [float(y) for y in a.yaws.split(",")], a.centre)
             starts += bs
             init = init or bs[len(bs) // 2]
         m0 = bm.case_metrics(result_joints(sk, init[0], init[1], s), c, parents, H)
         t = time.perf_counter()
-        fr = fit_pose_to_drawing(sk, g, drawing, s, starts, options=opts)
+        restarts = [bind_starts(sk, g, drawing, s, [float(y) for y in a.yaws.split(",")],
+                                a.restart)] if a.restart else []
+        fr = fit_pose_to_drawing(sk, g, drawing, s, starts, options=opts, restarts=restarts)
         dt = time.perf_counter() - t
         times.append(dt)
         m1 = bm.case_metrics(result_joints(sk, fr.deltas, fr.root_translation, s), c, parents, H)
@@ -333,7 +339,7 @@ def main():
         per_char[key][1].append(m1)
         print(f"{name:44s} pck {m0['pck05']:.2f}->{m1['pck05']:.2f} ang {m0['angle_mean']:5.1f}->{m1['angle_mean']:5.1f} "
               f"med {m0['angle_median']:5.1f}->{m1['angle_median']:5.1f} dep {m0['depth_agree']}/{m0['depth_count']}->{m1['depth_agree']} "
-              f"start {fr.best_start} pre {int(np.argmin([r['energy'] for r in fr.per_start[:2 * len(starts)]]))} E {fr.per_start[0]['energy_initial']:.3f}->{fr.energy:.3f} {dt:.2f}s", flush=True)
+              f"start {fr.best_start} g{fr.group} pre {int(np.argmin([r['energy'] for r in fr.per_start[:2 * len(starts)]]))} E {fr.per_start[0]['energy_initial']:.3f}->{fr.energy:.3f} {dt:.2f}s", flush=True)
         if a.v:
             print("    fit angles", {k: round(v) for k, v in m1["angles"].items()})
             print("    init angles", {k: round(v) for k, v in m0["angles"].items()})

@@ -574,3 +574,57 @@ def test_nearest_compatible_is_the_nearest_with_a_compatible_normal_among_six():
     # a compatible nearest point is taken as it is; one point: always it
     assert np.array_equal(nearest_compatible(cKDTree(y), y, yn, yn, 0.5), np.arange(300))
     assert nearest_compatible(cKDTree(y[:1]), x, xn, yn[:1], 0.99).tolist() == [0] * 200
+
+
+
+
+def test_bind_start_centres_the_skins_outline_not_the_joints():
+    """The drawing outlines the skin: a skin-centred bind start on the Mage's own bind
+    drawing comes back at the drawn place; the joints-centred one sits a tenth of the
+    diagonal too high (the hat stands far above the head bone)."""
+    import bpy
+    from gesture3d_addon.blender.character import find_armature, import_character, skeleton_from_armature
+    from gesture3d_addon.core.fitting import bind_starts
+    from gesture3d_addon.core.skeleton import build_joint_graph
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    sk = skeleton_from_armature(find_armature(import_character(KNIGHT.replace("Knight", "Mage"))))
+    g = build_joint_graph(sk)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scale = 0.005
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    drawing = render_contour_drawing(sk, bind, np.zeros(3), scale)
+    H = drawing.diagonal()
+    (d, t), = bind_starts(sk, g, drawing, scale, [0.0], centre="skin")
+    assert np.allclose(d, bind)
+    assert np.linalg.norm(t[[0, 2]]) / scale < 0.005 * H, (t, H)
+    (d_j, t_j), = bind_starts(sk, g, drawing, scale, [0.0])          # centre="joints"
+    assert np.allclose(d_j, bind)
+    assert t_j[2] / scale > 0.08 * H, (t_j, H)                        # view +z is up
+    with pytest.raises(ValueError):
+        bind_starts(sk, g, drawing, scale, [0.0], centre="hips")
+
+
+def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
+    """``restarts``: each list of starts is fitted on its own and the lowest final energy
+    wins; the first list wins a tie; the timings add up."""
+    sk, g = knight_skeleton
+    scale = 0.005
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    truth = _random_pose(sk, np.random.default_rng(3), 0.15)
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    from gesture3d_addon.core.kinematics import propagate_deltas
+    side = propagate_deltas(sk, np.tile(axis_angle_to_matrix(np.array([0.0, 0.0, np.pi / 2])),
+                                        (sk.n_bones, 1, 1)))
+    opts = {"search": "none", "coarse_iterations": 4, "iterations": 8, "stub_tolerance": -1}
+    far = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))], options=opts)
+    near = fit_pose_to_drawing(sk, g, drawing, scale, [(bind, np.zeros(3))], options=opts)
+    assert near.energy < far.energy
+    both = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))], options=opts,
+                               restarts=[[(bind, np.zeros(3))]])
+    assert both.group == 1
+    assert both.group_energies == [far.energy, near.energy]
+    assert both.energy == near.energy and np.array_equal(both.deltas, near.deltas)
+    assert both.timings["total"] > near.timings["total"]
+    tie = fit_pose_to_drawing(sk, g, drawing, scale, [(bind, np.zeros(3))], options=opts,
+                              restarts=[[(bind, np.zeros(3))]])
+    assert tie.group == 0 and tie.energy == near.energy

@@ -33,6 +33,10 @@ METHODS = ("gesture3d_fit", "gesture3d", "bind")
 DEFAULT_METHOD = "gesture3d_fit"
 #: Root yaws (degrees) of the bind poses that also start the mesh fit.
 FIT_BIND_YAWS_DEG = (-40.0, 0.0, 40.0)
+#: The mesh fit runs once from the matcher's pose and the bind poses centred on the drawing
+#: by their joints' box, and once more (a restart, ``fit_pose_to_drawing(restarts=...)``)
+#: from the bind poses centred by their skin's box; the lower energy wins. False: one run.
+FIT_SKIN_CENTRED_RESTART = True
 #: Matcher alternatives lifted to 3D to start the mesh fit (0: the best embedding only; on
 #: the benchmark more bind yaws and basin hops paid better than the alternatives).
 FIT_ALTERNATIVES = 0
@@ -227,12 +231,15 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         starts = [(depth.deltas, depth.root_translation)]
         starts += [(d.deltas, d.root_translation) for d in alt_depths[:FIT_ALTERNATIVES]]
         starts += bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG)
-        fitted = fit_pose_to_drawing(skeleton, graph, drawing, s, starts)
+        restarts = [bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG,
+                                centre="skin")] if FIT_SKIN_CENTRED_RESTART else []
+        fitted = fit_pose_to_drawing(skeleton, graph, drawing, s, starts, restarts=restarts)
         deltas = project_pose(skeleton, fitted.deltas, limits)   # the rig's locks and limits
         root_t = fitted.root_translation
         joints_2d = project_to_drawing(joint_positions(skeleton, graph, deltas, root_t), s, (0.0, 0.0))
         energy["fit"] = float(fitted.energy)
         energy["fit_start"] = float(getattr(fitted, "best_start", -1))
+        energy["fit_group"] = float(fitted.group)
         t4 = time.perf_counter()
         timings["fit_mesh"] = t4 - t3
         timings["total"] = t4 - t0

@@ -108,7 +108,9 @@ class FitResult:
     energy (data energy at ``sigma_eval`` plus the hinge term of the returned pose, after the
     stub step; ``per_start`` holds each run's before it), per_start (list of dicts:
     start index, initial and final energy, iterations, whether it returned to its start,
-    whether it is a basin hop), timings (seconds), best_start."""
+    whether it is a basin hop), timings (seconds), best_start; of the winning list of starts
+    when :func:`fit_pose_to_drawing` had restarts: group (its index, 0 for the initial
+    poses) and group_energies (every list's final energy)."""
 
     deltas: np.ndarray
     root_translation: np.ndarray
@@ -117,6 +119,8 @@ class FitResult:
     per_start: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
     best_start: int = 0
+    group: int = 0
+    group_energies: list = field(default_factory=list)
 
 
 _MODEL_CACHE: dict = {}
@@ -496,10 +500,33 @@ class _Run:
                 self.done = True
 
 
-def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, options=None) -> FitResult:
+def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, options=None,
+                        restarts=()) -> FitResult:
+    """The fit of :func:`_fit` from ``initial_poses`` and then, each on its own, from every
+    list of starts in ``restarts`` (its own limb search, coarse runs, continuation and basin
+    hops); the lowest final energy wins (the first on a tie). ``FitResult.group`` says
+    which list (0: ``initial_poses``), ``group_energies`` each one's final energy, and
+    ``timings`` add up over the lists.
+
+    Why restarts: a fit is a greedy funnel (the coarse ranking picks the runs that go on,
+    the hops start from the best of them), so slightly different starts end in different
+    basins, and a second funnel's lower energy is usually the better pose (dev eval: the
+    lower of two funnels whose bind poses were centred on the drawing by the joints' and
+    by the skin's box: clean PCK@0.05 0.859 / 0.857 alone, 0.880 together)."""
     from .threads import single_blas_thread
     with single_blas_thread():
-        return _fit(skeleton, graph, drawing, scale, initial_poses, options)
+        results = [_fit(skeleton, graph, drawing, scale, initial_poses, options)]
+        for group in restarts:
+            results.append(_fit(skeleton, graph, drawing, scale, group, options))
+    energies = [r.energy for r in results]
+    k = int(np.argmin(energies))
+    best = results[k]
+    best.group, best.group_energies = k, energies
+    for r in results:
+        if r is not best:
+            for key, v in r.timings.items():
+                best.timings[key] = best.timings.get(key, 0.0) + v
+    return best
 
 
 def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:

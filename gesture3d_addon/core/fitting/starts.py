@@ -1,20 +1,33 @@
 """Initial poses for the fit that need no 2D matching: the bind pose turned about the
-vertical (view z) axis, centred on the drawing's bounding box (offset-0 drawing frame)."""
+vertical (view z) axis, its joints' or its skin's 2D box centred on the drawing's bounding
+box (offset-0 drawing frame)."""
 from __future__ import annotations
 
 import numpy as np
 
 from ..kinematics import joint_positions, project_to_drawing, propagate_deltas
 from ..rotations import axis_angle_to_matrix
+from .mesh import project, skin, slot_transforms
 
 DEFAULT_YAWS_DEG = (-45.0, 0.0, 45.0)
 
 
-def bind_starts(skeleton, graph, drawing, scale, yaws_deg=DEFAULT_YAWS_DEG):
+def bind_starts(skeleton, graph, drawing, scale, yaws_deg=DEFAULT_YAWS_DEG, centre="joints"):
     """``[(deltas (B, 3, 3), root_translation (3,)), ...]``: one per yaw (degrees, about
-    world +Z through the posing root's head), each with its posed joints' 2D box centred
-    on the drawing's box."""
+    world +Z through the posing root's head), each with the 2D box of its posed joints
+    (``centre="joints"``) or of its posed skin (``"skin"``; the joints' when the skeleton
+    has no mesh) centred on the drawing's box.
+
+    The drawing outlines the skin, and the two differ most for characters with hats, robes
+    or tails: centring the joints' box puts the KayKit Mage, whose hat stands far above
+    the head bone, a tenth of the drawing's diagonal too high."""
+    if centre not in ("joints", "skin"):
+        raise ValueError(f"bind_starts: centre must be 'joints' or 'skin', not {centre!r}")
     lo, hi = drawing.bbox()
+    model = None
+    if centre == "skin" and len(skeleton.triangles):
+        from .fit import skin_model_for
+        model = skin_model_for(skeleton)
     root_bones = [b for b in range(skeleton.n_bones) if skeleton.posing[b]
                   and not _has_posing_ancestor(skeleton, b)]
     out = []
@@ -24,8 +37,12 @@ def bind_starts(skeleton, graph, drawing, scale, yaws_deg=DEFAULT_YAWS_DEG):
         for b in root_bones:
             d[b] = r
         d = _propagate_from_roots(skeleton, d, root_bones)
-        j2 = project_to_drawing(joint_positions(skeleton, graph, d, np.zeros(3)), scale, (0.0, 0.0))
-        shift = (lo + hi) / 2 - (j2.min(axis=0) + j2.max(axis=0)) / 2
+        if model is not None:
+            R, T, _ = slot_transforms(model, skeleton, d, np.zeros(3))
+            p2 = project(skin(model, R, T), scale)                 # (V, 2) SVG units
+        else:
+            p2 = project_to_drawing(joint_positions(skeleton, graph, d, np.zeros(3)), scale, (0.0, 0.0))
+        shift = (lo + hi) / 2 - (p2.min(axis=0) + p2.max(axis=0)) / 2
         out.append((d, np.array([shift[0] * scale, 0.0, -shift[1] * scale])))
     return out
 
