@@ -206,6 +206,28 @@ clean 0.829 0.799 0.32, --first 1 0.697 0.741 0.06):
     the skin simplified by vertex clustering per connected part (for speed: RiggedFigure's
       130-vertex skin fits in 3.2 s): the KayKit meshes keep 64% of their vertices at a 2%
       cell and lose closedness (more back faces to rasterise): no speed to gain, dropped
+Measured 2026-12-16, session 9 (same starts; PCK depth success; baseline 3a9086b: clean
+0.859 0.824 0.45, --first 0 0.825 0.774 0.23, --first 1 0.693 0.744 0.10):
+
+    the KayKit Mage's occluded drawings (lower legs removed) ended with the whole figure
+      0.11 H too high (root offset, the only two of 93 cases above 0.04 H): the bind starts
+      centred the *joints'* box on the drawing, and the hat stands far above the head bone.
+      A top-aligned extra start (--top-yaws, since removed) lowered mage_pickup_occluded's
+      energy 0.566 -> 0.142 (PCK 0.10 -> 0.38) but, as one more start in the same funnel,
+      displaced the coarse run that led knight_pickup to 0.053 (ends at 0.261): occluded
+      0.600 -> 0.613, clean 0.859 -> 0.853. The bind starts centred by the *skin's* box
+      (--centre skin) instead: every case moves (13 of 31 clean energies lower, 16 higher),
+      clean 0.857 0.821 0.32, --first 0 0.847 0.730 0.26 -- a shuffle, not a gain.
+      But the lower-energy fit of the two runs, case by case: clean 0.881 0.821, --first 0
+      0.873 0.788: the energy picks the better pose far more often than not, and the two
+      placements reach different basins. The skin-centred bind starts alone, without the
+      pipeline's start (--starts bind --centre skin): clean 0.857 0.843 0.29 at 6.4 s
+      (fit median) -- as good as the full start list; lower-energy of that and the
+      baseline: clean 0.880 0.837, --first 0 0.872 0.807.
+    Adopted: fit_pose_to_drawing(restarts=[skin-centred bind starts]) (--restart skin):
+      clean 0.882 0.835 0.48 (angle mean/median 24.5/12.5), --first 0 0.871 0.807 0.32
+      (28.1/15.8), --first 1 0.701 0.788 0.13 (37.1/20.6); the winner is the restart in
+      15 of 31 clean cases; fit median 7.4-7.8 -> 13.8-14.1 s (two runs side by side)
 """
 
 import argparse
