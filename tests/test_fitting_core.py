@@ -606,7 +606,8 @@ def test_bind_start_centres_the_skins_outline_not_the_joints():
 
 def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     """``restarts``: each list of starts is fitted on its own and the lowest final energy
-    wins; the first list wins a tie; the timings add up."""
+    wins; the first list wins a tie; the timings add up; two threads give the same result
+    as one."""
     sk, g = knight_skeleton
     scale = 0.005
     bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
@@ -620,7 +621,11 @@ def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     near = fit_pose_to_drawing(sk, g, drawing, scale, [(bind, np.zeros(3))], options=opts)
     assert near.energy < far.energy
     both = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))], options=opts,
-                               restarts=[[(bind, np.zeros(3))]])
+                               restarts=[[(bind, np.zeros(3))]], threads=2)
+    one_thread = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))], options=opts,
+                                     restarts=[[(bind, np.zeros(3))]], threads=1)
+    assert np.array_equal(both.deltas, one_thread.deltas)
+    assert both.group_energies == one_thread.group_energies
     assert both.group == 1
     assert both.group_energies == [far.energy, near.energy]
     assert both.energy == near.energy and np.array_equal(both.deltas, near.deltas)

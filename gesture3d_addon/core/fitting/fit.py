@@ -23,6 +23,7 @@ fine.
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -500,13 +501,20 @@ class _Run:
                 self.done = True
 
 
+#: Threads the lists of starts of :func:`fit_pose_to_drawing` run on at once (numpy's
+#: loops and scipy's KD-tree queries release the GIL: two fits side by side take ~0.75 of
+#: their time one after the other on 2 cores).
+FIT_THREADS = max(1, min(2, os.cpu_count() or 1))
+
+
 def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, options=None,
-                        restarts=()) -> FitResult:
+                        restarts=(), threads=None) -> FitResult:
     """The fit of :func:`_fit` from ``initial_poses`` and then, each on its own, from every
     list of starts in ``restarts`` (its own limb search, coarse runs, continuation and basin
     hops); the lowest final energy wins (the first on a tie). ``FitResult.group`` says
-    which list (0: ``initial_poses``), ``group_energies`` each one's final energy, and
-    ``timings`` add up over the lists.
+    which list (0: ``initial_poses``), ``group_energies`` each one's final energy;
+    ``timings`` add up over the lists (``wall``: the whole call). The lists run on
+    ``threads`` threads at once (None: :data:`FIT_THREADS`; 1: one after the other).
 
     Why restarts: a fit is a greedy funnel (the coarse ranking picks the runs that go on,
     the hops start from the best of them), so slightly different starts end in different
@@ -514,10 +522,18 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
     lower of two funnels whose bind poses were centred on the drawing by the joints' and
     by the skin's box: clean PCK@0.05 0.859 / 0.857 alone, 0.880 together)."""
     from .threads import single_blas_thread
+    groups = [initial_poses, *restarts]
+    n_threads = max(1, min(FIT_THREADS if threads is None else int(threads), len(groups)))
+    t0 = time.perf_counter()
     with single_blas_thread():
-        results = [_fit(skeleton, graph, drawing, scale, initial_poses, options)]
-        for group in restarts:
-            results.append(_fit(skeleton, graph, drawing, scale, group, options))
+        if n_threads > 1:
+            # the lists are independent: the same results as one after the other
+            from concurrent.futures import ThreadPoolExecutor
+            with ThreadPoolExecutor(n_threads) as pool:
+                results = list(pool.map(
+                    lambda g: _fit(skeleton, graph, drawing, scale, g, options), groups))
+        else:
+            results = [_fit(skeleton, graph, drawing, scale, g, options) for g in groups]
     energies = [r.energy for r in results]
     k = int(np.argmin(energies))
     best = results[k]
@@ -526,6 +542,8 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
         if r is not best:
             for key, v in r.timings.items():
                 best.timings[key] = best.timings.get(key, 0.0) + v
+    if len(results) > 1:
+        best.timings["wall"] = time.perf_counter() - t0
     return best
 
 
