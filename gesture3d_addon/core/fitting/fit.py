@@ -501,10 +501,20 @@ class _Run:
                 self.done = True
 
 
+def _fit_threads_default() -> int:
+    """``GESTURE3D_FIT_THREADS`` if set (e.g. 1 when several solves already run side by
+    side, as the benchmark's workers do), else 2 on a machine with two cores or more."""
+    env = os.environ.get("GESTURE3D_FIT_THREADS", "").strip()
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    return max(1, min(2, os.cpu_count() or 1))
+
+
 #: Threads the lists of starts of :func:`fit_pose_to_drawing` run on at once (numpy's
-#: loops and scipy's KD-tree queries release the GIL: two fits side by side take ~0.75 of
-#: their time one after the other on 2 cores).
-FIT_THREADS = max(1, min(2, os.cpu_count() or 1))
+#: loops and scipy's KD-tree queries release the GIL: a single solve with its restart on
+#: an idle 2-core machine takes 0.82-0.89 of its one-thread time; with two solves already
+#: side by side the threads only contend, ~10% slower).
+FIT_THREADS = _fit_threads_default()
 
 
 def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, options=None,
