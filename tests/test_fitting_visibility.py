@@ -50,3 +50,40 @@ def test_samples_behind_a_nearer_square_are_hidden_and_its_own_border_is_not():
                         [10.0, 10.0]])   # the near square itself at its depth: visible
     sample_depth = np.array([5.0, 5.0, 1.0, 1.0])
     assert occ.visible(samples, sample_depth, 0.1).tolist() == [False, True, True, True]
+
+
+def test_depth_raster_matches_a_per_pixel_rasteriser_on_random_triangles():
+    """Random small, large, overlapping, clipped and degenerate triangles: every pixel holds
+    the least depth of the triangles whose closed area holds its centre (to 1e-9, with
+    centres nearer than 1e-7 to an edge left out: on an edge either answer is right)."""
+    rng = np.random.default_rng(5)
+    h, w = 23, 31
+    lo = np.array([-2.0, -3.0])
+    n = 150
+    centre = rng.uniform([-4, -5], [w + 1, h], (n, 1, 2)) + lo
+    spread = np.where(rng.random((n, 1, 1)) < 0.8, 1.5, 12.0)
+    p2 = (centre + rng.normal(0, 1, (n, 3, 2)) * spread).reshape(-1, 2)
+    p2[3 * 7 + 2] = p2[3 * 7 + 1]                   # a degenerate triangle
+    depth = rng.uniform(0, 10, 3 * n)
+    tris = np.arange(3 * n).reshape(n, 3)
+    zb = depth_raster(p2, depth, tris, lo, 1.0, (h, w))
+    cy, cx = np.mgrid[0:h, 0:w] + 0.5
+    cx, cy = cx + lo[0], cy + lo[1]
+    expect = np.full((h, w), np.inf)
+    on_edge = np.zeros((h, w), bool)
+    for t in tris:
+        a, b, c = p2[t]
+        den = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        if abs(den) < 1e-12:
+            continue
+        beta = ((cx - a[0]) * (c[1] - a[1]) - (cy - a[1]) * (c[0] - a[0])) / den
+        gamma = ((b[0] - a[0]) * (cy - a[1]) - (b[1] - a[1]) * (cx - a[0])) / den
+        inside = (beta >= 0) & (gamma >= 0) & (beta + gamma <= 1)
+        near = np.minimum(np.minimum(np.abs(beta), np.abs(gamma)), np.abs(1 - beta - gamma)) < 1e-7
+        on_edge |= near
+        d = depth[t[0]] + beta * (depth[t[1]] - depth[t[0]]) + gamma * (depth[t[2]] - depth[t[0]])
+        expect = np.where(inside, np.minimum(expect, d), expect)
+    both_inf = np.isinf(zb) & np.isinf(expect)
+    close = np.isclose(zb, expect, rtol=0, atol=1e-9)
+    assert np.all(both_inf | close | on_edge)
+    assert np.isfinite(expect).sum() > 0.5 * h * w      # the triangles do cover the raster

@@ -12,10 +12,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import maximum_filter
 
-#: Bounding-box sizes (pixels) triangles are batched by: 1, 2, 3, 4, 6, 8, 12, 16, …
-#: (a box is tested at the next size up, at most ~2× its own pixels).
-_BOX_CLASSES = np.unique(np.concatenate([2 ** np.arange(12), 3 * 2 ** np.arange(11)]))
-
 
 def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: np.ndarray,
                  pixel: float, shape: tuple):
@@ -23,8 +19,8 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
 
     Pixel (i, j) (row i, column j) holds the least depth of the triangles that cover its
     centre ``lo + pixel · (j + ½, i + ½)``; depth is interpolated linearly over each
-    triangle. Triangles are tested against the pixel centres of their bounding boxes,
-    batched by box size.
+    triangle. Every triangle is tested against the pixel centres of its bounding box, all
+    triangles' boxes in one pass.
 
     p2 : (V, 2) projected vertices (drawing units); depth : (V,) view y
     lo : (2,) lower corner of the raster; pixel : pixel size (drawing units)
@@ -57,24 +53,22 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
     g0 = gx * r0[:, 0] + gy * r0[:, 1]
     z = td[tri]
     dzb, dzg = z[:, 1] - z[:, 0], z[:, 2] - z[:, 0]
-    span = np.maximum(size[tri, 0], size[tri, 1])
-    cls = _BOX_CLASSES[np.searchsorted(_BOX_CLASSES, span)]
+    # every (triangle, pixel centre of its box) pair: k the triangle, (dx, dy) the centre
+    sx = size[tri, 0]
+    count = sx * size[tri, 1]
+    k = np.repeat(np.arange(len(tri)), count)
+    local = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    dy, dx = np.divmod(local, sx[k])
     eps = -1e-9
-    for n in np.unique(cls):
-        sel = np.flatnonzero(cls == n)
-        dy, dx = np.divmod(np.arange(n * n), n)
-        inside = (dx[None, :] < size[tri[sel], 0:1]) & (dy[None, :] < size[tri[sel], 1:2])
-        beta = b0[sel, None] + bx[sel, None] * dx + by[sel, None] * dy
-        gamma = g0[sel, None] + gx[sel, None] * dx + gy[sel, None] * dy
-        inside &= (beta >= eps) & (gamma >= eps) & (beta + gamma <= 1 - eps)
-        k, m = np.nonzero(inside)
-        if len(k) == 0:
-            continue
-        s = sel[k]
-        dep = z[s, 0] + beta[k, m] * dzb[s] + gamma[k, m] * dzg[s]
-        fi = first[tri[s]]
-        flat = (fi[:, 1] + dy[m]) * w + fi[:, 0] + dx[m]
-        np.minimum.at(zb, flat, dep)
+    beta = b0[k] + bx[k] * dx + by[k] * dy
+    gamma = g0[k] + gx[k] * dx + gy[k] * dy
+    sel = np.flatnonzero((beta >= eps) & (gamma >= eps) & (beta + gamma <= 1 - eps))
+    if len(sel) == 0:
+        return zb.reshape(h, w)
+    k = k[sel]
+    dep = z[k, 0] + beta[sel] * dzb[k] + gamma[sel] * dzg[k]
+    corner = first[tri, 1] * w + first[tri, 0]               # (n,) the box's first pixel
+    np.minimum.at(zb, corner[k] + dy[sel] * w + dx[sel], dep)
     return zb.reshape(h, w)
 
 
