@@ -11,6 +11,7 @@ if ROOT not in sys.path:
 
 ASSETS = os.path.join(ROOT, "assets")
 KNIGHT = os.path.join(ASSETS, "kaykit", "Knight.glb")
+MAGE = os.path.join(ASSETS, "kaykit", "Mage.glb")
 CESIUM_MAN = os.path.join(ASSETS, "khronos", "CesiumMan", "CesiumMan.glb")
 FOX = os.path.join(ASSETS, "khronos", "Fox", "Fox.glb")
 FIGURE_SVG = os.path.join(ROOT, "tests", "data", "figure.svg")

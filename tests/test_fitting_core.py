@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from conftest import KNIGHT
+from conftest import KNIGHT, MAGE
 from gesture3d_addon.core.fitting import (FitOptions, build_skin_model, contour_edges,
                                           fit_pose_to_drawing, skin, slot_transforms)
 from gesture3d_addon.core.fitting.mesh import project, render_contour_drawing
@@ -576,8 +576,6 @@ def test_nearest_compatible_is_the_nearest_with_a_compatible_normal_among_six():
     assert nearest_compatible(cKDTree(y[:1]), x, xn, yn[:1], 0.99).tolist() == [0] * 200
 
 
-
-
 def test_bind_start_centres_the_skins_outline_not_the_joints():
     """The drawing outlines the skin: a skin-centred bind start on the Mage's own bind
     drawing comes back at the drawn place; the joints-centred one sits a tenth of the
@@ -587,7 +585,7 @@ def test_bind_start_centres_the_skins_outline_not_the_joints():
     from gesture3d_addon.core.fitting import bind_starts
     from gesture3d_addon.core.skeleton import build_joint_graph
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    sk = skeleton_from_armature(find_armature(import_character(KNIGHT.replace("Knight", "Mage"))))
+    sk = skeleton_from_armature(find_armature(import_character(MAGE)))
     g = build_joint_graph(sk)
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scale = 0.005
@@ -606,8 +604,7 @@ def test_bind_start_centres_the_skins_outline_not_the_joints():
 
 def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     """``restarts``: each list of starts is fitted on its own and the lowest final energy
-    wins; the first list wins a tie; the timings add up; two threads give the same result
-    as one."""
+    wins; the first list wins a tie; two threads give the same result as one."""
     sk, g = knight_skeleton
     scale = 0.005
     bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
@@ -629,7 +626,8 @@ def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     assert both.group == 1
     assert both.group_energies == [far.energy, near.energy]
     assert both.energy == near.energy and np.array_equal(both.deltas, near.deltas)
-    assert both.timings["total"] > near.timings["total"]
+    # one after the other: the two lists' summed times fit inside the call's wall time
+    assert 0 < one_thread.timings["total"] <= one_thread.timings["wall"]
     tie = fit_pose_to_drawing(sk, g, drawing, scale, [(bind, np.zeros(3))], options=opts,
                               restarts=[[(bind, np.zeros(3))]])
     assert tie.group == 0 and tie.energy == near.energy
