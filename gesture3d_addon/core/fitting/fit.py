@@ -721,7 +721,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
 
         def hop_rounds(with_exchanges):
             """Up to ``hop_rounds`` hops from the best fit, each kept while it lowers the
-            energy: ``(kept runs, their energies, whether an exchange was taken)``."""
+            energy: ``(kept, took)``, kept the ``(run, energy)`` of each kept hop, took
+            whether a left/right exchange was taken."""
             pool, values, cur = list(runs), list(energies), best
             kept, took = [], False
             for _ in range(opts.hop_rounds):

@@ -28,8 +28,8 @@ from scipy.ndimage import distance_transform_edt
 from scipy.spatial import cKDTree
 
 from ..drawing import resample_drawing
-from ..kinematics import propagate_deltas
-from ..rotations import axis_angle_to_matrix
+from ..kinematics import forward_kinematics, propagate_deltas
+from ..rotations import axis_angle_to_matrix, rotation_between
 from .visibility import OcclusionMap
 
 
@@ -503,8 +503,6 @@ def swapped_limbs(model, skeleton, deltas, pairs):
 
     Left/right swaps keep much of the silhouette (crossed legs, an arm seen through the
     other's place): the fit's own energy decides between them (with visibility)."""
-    from ..rotations import rotation_between
-
     pb = model.posing_bones
     rest = skeleton.rest_segments()
     new = np.array(deltas, float)
@@ -526,9 +524,6 @@ def exchanged_limbs(model, skeleton, deltas, pairs):
     side), the limbs cross over to each other's joints: seen from the side the hips almost
     coincide in the picture, so two legs can exchange their strokes with the silhouette kept
     and only the occlusions (which leg is nearer) tell them apart."""
-    from ..kinematics import forward_kinematics
-    from ..rotations import rotation_between
-
     pb = model.posing_bones
     seg = skeleton.rest_segments()
     zero = np.zeros(3)
@@ -562,8 +557,6 @@ def limb_crossing(model, skeleton, deltas, pair) -> float:
 
     On the benchmark's 31 clean poses it is 0 for all 62 pairs of arms and legs (the Fox's
     included); a fit whose legs took each other's strokes has it above 0."""
-    from ..kinematics import forward_kinematics
-
     pb, ps = model.posing_bones, model.parent_slot
     ch_a, ch_b = pair
     seg = skeleton.rest_segments()
@@ -611,8 +604,6 @@ def depth_flipped_limb(model, skeleton, deltas, chain):
     An orthographic silhouette hardly tells whether a limb points toward the viewer or
     away; what the limb hides (or what hides it) does, so the fit's energy with visibility
     decides between the two."""
-    from ..rotations import rotation_between
-
     pb = model.posing_bones
     rest = skeleton.rest_segments()
     new = np.array(deltas, float)

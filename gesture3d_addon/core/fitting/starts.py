@@ -7,6 +7,7 @@ import numpy as np
 
 from ..kinematics import joint_positions, project_to_drawing, propagate_deltas
 from ..rotations import axis_angle_to_matrix
+from .fit import skin_model_for
 from .mesh import project, skin, slot_transforms
 
 DEFAULT_YAWS_DEG = (-45.0, 0.0, 45.0)
@@ -26,7 +27,6 @@ def bind_starts(skeleton, graph, drawing, scale, yaws_deg=DEFAULT_YAWS_DEG, cent
     lo, hi = drawing.bbox()
     model = None
     if centre == "skin" and len(skeleton.triangles):
-        from .fit import skin_model_for
         model = skin_model_for(skeleton)
     root_bones = [b for b in range(skeleton.n_bones) if skeleton.posing[b]
                   and not _has_posing_ancestor(skeleton, b)]
