@@ -241,6 +241,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         energy["fit"] = float(fitted.energy)
         energy["fit_start"] = float(getattr(fitted, "best_start", -1))
         energy["fit_group"] = float(fitted.group)
+        energy["fit_undrawn_parts"] = float(len(fitted.undrawn))
         t4 = time.perf_counter()
         timings["fit_mesh"] = t4 - t3
         timings["total"] = t4 - t0

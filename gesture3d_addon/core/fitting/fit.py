@@ -38,6 +38,7 @@ from .mesh import (SkinModel, build_skin_model, contour_edges, contour_samples, 
                    occluding_triangles, project, skin, slot_transforms)
 from .hinges import (folded_hinges, hinge_flips, hinge_pairs, hinge_violation, straightened_stubs,
                      stub_slots)
+from .undrawn import restore_undrawn_limbs
 from .visibility import OcclusionMap
 
 
@@ -101,6 +102,12 @@ class FitOptions:
                                         # hinges.stub_slots) go back to their rest bend when the
                                         # energy rises less than this (negative: off)
     stub_max_ratio: float = 0.5         # a stub is shorter than this × its limb's first bone
+    undrawn_support: float = 0.2        # after the restarts: a limb (or the limb below its first
+                                        # bone) that explains fewer drawing samples than this ×
+                                        # its visible outline once put back goes back to its
+                                        # bind bend (undrawn.py; negative: off) ...
+    undrawn_drawing_rise: float = 0.01  # ... when the drawing -> model energy rises less than this
+    undrawn_energy_rise: float = 0.08   # ... and the whole energy less than this
 
 
 @dataclass
@@ -122,6 +129,7 @@ class FitResult:
     best_start: int = 0
     group: int = 0
     group_energies: list = field(default_factory=list)
+    undrawn: list = field(default_factory=list)
 
 
 _MODEL_CACHE: dict = {}
@@ -525,6 +533,9 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
     which list (0: ``initial_poses``), ``group_energies`` each one's final energy;
     ``timings`` add up over the lists (``wall``: the whole call). The lists run on
     ``threads`` threads at once (None: :data:`FIT_THREADS`; 1: one after the other).
+    Last, on the winning fit only, limbs that explain no strokes go back to their bind
+    bend (:func:`~.undrawn.restore_undrawn_limbs`, ``FitOptions.undrawn_*``;
+    ``FitResult.undrawn``).
 
     Why restarts: a fit is a greedy funnel (the coarse ranking picks the runs that go on,
     the hops start from the best of them), so slightly different starts end in different
@@ -552,9 +563,32 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
         if r is not best:
             for key, v in r.timings.items():
                 best.timings[key] = best.timings.get(key, 0.0) + v
-    if len(results) > 1:
+    opts = _options(options)
+    if opts.undrawn_support >= 0:
+        # after the choice between the lists: restoring a part adds outline on empty paper,
+        # which must not count against the list whose fit hid it
+        t_u = time.perf_counter()
+        problem = _Problem(skeleton, skin_model_for(skeleton), drawing, scale, opts)
+        d, e, restored = restore_undrawn_limbs(
+            problem, best.deltas, best.root_translation, support_ratio=opts.undrawn_support,
+            max_drawing_rise=opts.undrawn_drawing_rise, max_energy_rise=opts.undrawn_energy_rise)
+        if restored:
+            best.deltas, best.energy, best.undrawn = d, e, restored
+            best.joints_3d = joint_positions(skeleton, graph, d, best.root_translation)
+        best.timings["undrawn"] = time.perf_counter() - t_u
+        best.timings["total"] = best.timings.get("total", 0.0) + best.timings["undrawn"]
+    if len(results) > 1 or opts.undrawn_support >= 0:
         best.timings["wall"] = time.perf_counter() - t0
     return best
+
+
+def _options(options) -> FitOptions:
+    """:class:`FitOptions` from an instance, a dict of its fields or None (the defaults)."""
+    if options is None:
+        return FitOptions()
+    if isinstance(options, dict):
+        return FitOptions(**options)
+    return options
 
 
 def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
@@ -579,12 +613,7 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     energy allows (:func:`_straighten_stubs`).
     """
     t0 = time.perf_counter()
-    if options is None:
-        opts = FitOptions()
-    elif isinstance(options, dict):
-        opts = FitOptions(**options)
-    else:
-        opts = options
+    opts = _options(options)
     if not initial_poses:
         raise ValueError("fit_pose_to_drawing needs at least one initial pose")
     model = skin_model_for(skeleton)
