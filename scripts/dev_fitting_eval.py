@@ -228,6 +228,31 @@ Measured 2026-12-16, session 9 (same starts; PCK depth success; baseline 3a9086b
       clean 0.882 0.835 0.48 (angle mean/median 24.5/12.5), --first 0 0.871 0.807 0.32
       (28.1/15.8), --first 1 0.701 0.788 0.13 (37.1/20.6); the winner is the restart in
       15 of 31 clean cases; fit median 7.4-7.8 -> 13.8-14.1 s (two runs side by side)
+Measured 2026-12-16, session 10 (offline on the session-9 fits, --save of the adopted
+pipeline; the step runs after the fit, so replaying it on the saved fits is what the
+pipeline returns -- checked on knight_pickup_occluded 0.90 and cesiumman f039 1.00):
+
+    the occluded drawings (lower legs removed): the fit hides the undrawn legs (folded up
+      behind the body: any visible outline of them lies on empty paper), the truth hangs
+      them. Putting a limb chain that explains no strokes back to its bind bend:
+      drawing->model rise < 0.005 as the only test, every bone of a chain tried (toes,
+      wrists too): clean 0.892 0.838 0.42 (angle mean 22.7), --first 0 0.869, --first 1
+      0.743 -- stubs that explain little by size get turned, and the success rate fell
+      (mage_throw angle 5.8 -> 15.2). Only the whole limb or the limb below its first
+      bone: clean 0.890 0.838 0.42, 0.867, 0.742.
+    support (drawing samples whose nearest model sample is on the part, within 2 sigma)
+      under 0.2 x the part's visible outline once put back, drawing->model rise < 0.01:
+      clean 0.881 0.851 0.42, --first 0 0.875, --first 1 0.741; the two lost successes
+      are CesiumMan's far arm hidden behind the body on purpose (f004, f039: back at the
+      bind bend it sticks out on empty paper, whole energy +0.09 to +0.20, where the
+      KayKit legs put back cost +0.045 to +0.077). Also a stroke end within 0.02 H of the
+      restored outline (a cut-off part leaves open ends): no difference (ends are
+      everywhere at that radius).
+    Adopted: the above and the whole energy rising < 0.08 (FitOptions.undrawn_*): PCK
+      clean 0.888, --first 0 0.875, --first 1 0.741, no clean success lost (the 9, 11 and
+      20 cases where a part moved: clean 0.774 -> 0.794, 0.804 -> 0.816, 0.686 -> 0.747;
+      depth order 0.752 -> 0.810, 0.765 -> 0.844, 0.713 -> 0.830); 0.06 instead of 0.08:
+      0.888, 0.875, 0.735. `make benchmark`: clean 0.889 0.851 0.48, perturbed 0.808.
 """
 
 import argparse
