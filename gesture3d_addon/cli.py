@@ -120,10 +120,11 @@ def run(argv) -> int:
     if args.output:
         from .blender.scene_io import save_blend_atomic
         save_blend_atomic(args.output)
-    for p, d, f in zip(paths, dicts, frames):
+    for p, d, f, r in zip(paths, dicts, frames, results):
         label = " (bind baseline)" if d["energy"].get("method") == "bind" else ""
         print(f"posed {d['armature']} from {os.path.basename(p)} at frame {f}{label}: "
-              f"{len(d['posing_bones'])} bones, solve {d['timings_s']['total']:.2f} s")
+              f"{len(d['posing_bones'])} bones, solve {d['timings_s']['total']:.2f} s"
+              f"{r.undrawn_note()}")
     for w in warnings:
         print(w, file=sys.stderr)
     return EXIT_OK

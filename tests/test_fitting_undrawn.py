@@ -124,3 +124,20 @@ def test_drawn_limbs_and_costly_guesses_are_left_alone(knight):
     folded = _folded_legs(sk, bind)
     d, _, restored = restore_undrawn_limbs(problem, folded, np.zeros(3), max_energy_rise=0.0)
     assert restored == [] and np.array_equal(d, folded)
+
+
+def test_the_pipeline_names_the_limbs_the_drawing_leaves_out(knight):
+    """The default method on the legless bind drawing: both legs end hanging as in the bind
+    pose, and the result (and its one-line report) names them."""
+    from gesture3d_addon.core.pipeline import solve_pose
+    sk, g, model = knight
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    drawing = _without(sk, model, bind, render_contour_drawing(sk, bind, np.zeros(3), SCALE),
+                       _leg_slots(sk, model))
+    res = solve_pose(sk, drawing, SCALE, method="gesture3d_fit", graph=g, anchor="drawing")
+    assert {"upperleg.l", "upperleg.r"} <= set(res.undrawn_bones), res.undrawn_bones
+    assert "upperleg.l" in res.undrawn_note() and "upperleg.r" in res.undrawn_note()
+    assert res.energy["fit_undrawn_parts"] == len(res.undrawn_bones)
+    assert _foot_error(sk, g, res.deltas, bind, drawing.diagonal()) < 0.05
+    plain = solve_pose(sk, drawing, SCALE, method="gesture3d", graph=g, anchor="drawing")
+    assert plain.undrawn_bones == [] and plain.undrawn_note() == ""

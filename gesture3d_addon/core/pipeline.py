@@ -65,6 +65,8 @@ class PoseResult:
     coverage : float, share of the drawing's contours explained by the embedding
     status : str, the 3D solve's status
     alternatives : list of PoseResult, further ranked solutions (best first), may be empty
+    undrawn_bones : list of str, the first bone of each limb the drawing does not show,
+        left at its bind bend by the mesh fit (fitting/undrawn.py); empty otherwise
     """
 
     method: str
@@ -82,10 +84,19 @@ class PoseResult:
     coverage: float = float("nan")
     samples: list = field(default_factory=list)
     status: str = "ok"
+    undrawn_bones: list = field(default_factory=list)
 
     @property
     def is_baseline(self) -> bool:
         return self.method == "bind"
+
+    def undrawn_note(self) -> str:
+        """``"; not in the drawing, left at the bind bend: upperleg.l, upperleg.r"`` when
+        the fit put limbs the drawing does not show back at their bind bend, else ``""``
+        (the end of the operator's and the command line's one-line report)."""
+        if not self.undrawn_bones:
+            return ""
+        return f"; not in the drawing, left at the bind bend: {', '.join(self.undrawn_bones)}"
 
 
 def estimate_scale(drawing: Drawing, graph: JointGraph, skeleton: Skeleton) -> float:
@@ -224,11 +235,12 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
                    if isinstance(v, (int, float, np.floating))})
     timings = {"total": t3 - t0, "prepare": t1 - t0, "match_2d": t2 - t1, "depth_3d": t3 - t2}
     deltas, root_t, joints_2d = depth.deltas, depth.root_translation, match.joints_2d
+    undrawn_bones = []
     if fit and not len(skeleton.triangles):
         energy["fit_skipped"] = "no mesh triangles"  # e.g. a point-cloud skin: nothing to fit
     elif fit:
         from .depth.limits import project_pose
-        from .fitting import bind_starts, fit_pose_to_drawing
+        from .fitting import bind_starts, fit_pose_to_drawing, skin_model_for
         starts = [(depth.deltas, depth.root_translation)]
         starts += [(d.deltas, d.root_translation) for d in alt_depths[:FIT_ALTERNATIVES]]
         starts += bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG)
@@ -242,10 +254,13 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         energy["fit_start"] = float(getattr(fitted, "best_start", -1))
         energy["fit_group"] = float(fitted.group)
         energy["fit_undrawn_parts"] = float(len(fitted.undrawn))
+        undrawn_bones = [skeleton.bone_names[skin_model_for(skeleton).posing_bones[k]]
+                         for k in fitted.undrawn]
         t4 = time.perf_counter()
         timings["fit_mesh"] = t4 - t3
         timings["total"] = t4 - t0
     result = finish(deltas, root_t, joints_2d, energy, timings, depth.status, match)
+    result.undrawn_bones = undrawn_bones
     for alt_2d, d in list(zip(match.alternatives, alt_depths))[: max(n_alternatives, 0)]:
         result.alternatives.append(finish(d.deltas, d.root_translation, alt_2d, dict(energy),
                                           dict(timings), d.status, match))

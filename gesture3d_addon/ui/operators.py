@@ -68,14 +68,15 @@ def target_frame(context, settings):
 
 
 def describe(result, data, armature_name, frame, seconds) -> str:
-    """The one INFO line of a pose: bones posed, method, coverage, time, solutions."""
+    """The one INFO line of a pose: bones posed, method, coverage, time, solutions, and the
+    limbs the drawing does not show (left at their bind bend)."""
     label = " with the bind baseline" if result.is_baseline else f" ({result.method})"
     cov = getattr(result, "coverage", float("nan"))
     cov_txt = f", drawing coverage {cov:.0%}" if cov == cov else ""
     n_alt = len(getattr(result, "alternatives", None) or [])
     alt_txt = f", {n_alt + 1} solutions (Previous/Next to pick)" if n_alt else ""
     return (f"Posed {len(data['posing_bones'])} bones of '{armature_name}' at frame {frame}{label}"
-            f"{cov_txt}{alt_txt} in {seconds:.2f} s")
+            f"{cov_txt}{alt_txt} in {seconds:.2f} s{result.undrawn_note()}")
 
 
 class GESTURE3D_OT_pose_from_drawing(bpy.types.Operator):
