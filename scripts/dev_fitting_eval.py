@@ -253,6 +253,14 @@ pipeline returns -- checked on knight_pickup_occluded 0.90 and cesiumman f039 1.
       20 cases where a part moved: clean 0.774 -> 0.794, 0.804 -> 0.816, 0.686 -> 0.747;
       depth order 0.752 -> 0.810, 0.765 -> 0.844, 0.713 -> 0.830); 0.06 instead of 0.08:
       0.888, 0.875, 0.735. `make benchmark`: clean 0.889 0.851 0.48, perturbed 0.808.
+    tried after: also support <= 0.7 x the part's visible outline *at the fit* (a part
+      that shows little but explains what it shows is drawn: barbarian_interact's arm,
+      14 of 16 steps supported): on the same subsets PCK 0.794 -> 0.805, 0.816 -> 0.816,
+      0.747 -> 0.752 but depth order 0.810 -> 0.781, 0.844 -> 0.791, 0.830 -> 0.794 and
+      angle means up to 3 degrees worse: not adopted.
+    upper arms pointing behind the torso's frontal plane as a tie-break for depth-mirrored
+      arms: the clean truths reach +51 degrees behind (mage_throw) and the wrong fits sit
+      on either side (knight_throw -38 / +35 against +7 / +5): nothing to tell them apart.
 """
 
 import argparse
