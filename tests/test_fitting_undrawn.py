@@ -45,13 +45,13 @@ def _without(sk, model, deltas, drawing, slots):
     return Drawing([s for s, k in zip(drawing.strokes, keep) if k], source="legs left out")
 
 
-def _folded_legs(sk, deltas, angle_deg=100.0):
-    """``deltas`` with both legs turned ``angle_deg`` about the view's x axis at the hip
-    (toward the viewer and up)."""
+def _turned_below(sk, deltas, bones, angle_deg):
+    """``deltas`` with each of ``bones`` and everything below it turned ``angle_deg`` about
+    the view's x axis (world frame)."""
     turn = axis_angle_to_matrix(np.array([np.radians(angle_deg), 0.0, 0.0]))
     out = deltas.copy()
-    for leg in ("upperleg.l", "upperleg.r"):
-        top = sk.index(leg)
+    for name in bones:
+        top = sk.index(name)
         for b in range(sk.n_bones):
             a = b
             while a >= 0 and a != top:
@@ -59,6 +59,12 @@ def _folded_legs(sk, deltas, angle_deg=100.0):
             if a == top:
                 out[b] = turn @ deltas[b]
     return propagate_deltas(sk, out)
+
+
+def _folded_legs(sk, deltas, angle_deg=100.0):
+    """``deltas`` with both legs turned ``angle_deg`` about the view's x axis at the hip
+    (toward the viewer and up)."""
+    return _turned_below(sk, deltas, ("upperleg.l", "upperleg.r"), angle_deg)
 
 
 def _foot_error(sk, g, deltas, truth, H):
@@ -103,16 +109,7 @@ def test_drawn_limbs_and_costly_guesses_are_left_alone(knight):
     outline on empty paper)."""
     sk, g, model = knight
     bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
-    bent = bind.copy()
-    for shin in ("lowerleg.l", "lowerleg.r"):
-        top = sk.index(shin)
-        for b in range(sk.n_bones):
-            a = b
-            while a >= 0 and a != top:
-                a = sk.parents[a]
-            if a == top:
-                bent[b] = axis_angle_to_matrix(np.array([np.radians(-60.0), 0.0, 0.0]))
-    bent = propagate_deltas(sk, bent)
+    bent = _turned_below(sk, bind, ("lowerleg.l", "lowerleg.r"), -60.0)
     drawing = render_contour_drawing(sk, bent, np.zeros(3), SCALE)
     problem = _Problem(sk, model, drawing, SCALE, FitOptions())
     d, _, restored = restore_undrawn_limbs(problem, bent, np.zeros(3))
