@@ -453,6 +453,27 @@ def test_storyboard_runs_to_the_end_modally(knight):
     assert fake.reports[-1][0] == {"INFO"} and "2 of 2" in fake.reports[-1][1]
 
 
+def test_reports_name_the_limbs_left_out_of_the_drawing(knight):
+    """The operator's INFO line and the storyboard's summary say which limbs the drawing
+    left out (the fit left them at their bind bend); nothing is added when none were."""
+    from gesture3d_addon.core.pipeline import PoseResult
+    from gesture3d_addon.ui.operators import describe
+    res = PoseResult("gesture3d_fit", 0.01, np.zeros(2), np.zeros((1, 3, 3)), np.zeros(3), np.zeros((1, 2)))
+    data = {"posing_bones": ["hips"]}
+    assert "bind bend" not in describe(res, data, "Rig", 1, 0.5)
+    res.undrawn_bones = ["upperleg.l", "upperleg.r"]
+    line = describe(res, data, "Rig", 1, 0.5)
+    assert line.endswith("; not in the drawing, left at the bind bend: upperleg.l, upperleg.r"), line
+    make_gp(knight, frames=(2,))
+    job = StoryboardJob(bpy.context, bpy.context.scene.gesture3d)
+    assert job.handle_event("TIMER") == "DONE"
+    level, msg = job.summary()
+    assert level == "INFO" and "bind bend" not in msg
+    job.undrawn.append((2, ["lowerarm.l"]))
+    level, msg = job.summary()
+    assert level == "INFO" and "1 frame(s) (frame 2: lowerarm.l) limbs not in the drawing" in msg, msg
+
+
 def test_storyboard_bad_frame_is_reported_others_posed(knight):
     make_gp(knight, frames=(1, 5, 9), empty_frames=(5,))
     fake = FakeOperator(reports=[], _timer=None)
