@@ -261,6 +261,13 @@ pipeline returns -- checked on knight_pickup_occluded 0.90 and cesiumman f039 1.
     upper arms pointing behind the torso's frontal plane as a tie-break for depth-mirrored
       arms: the clean truths reach +51 degrees behind (mage_throw) and the wrong fits sit
       on either side (knight_throw -38 / +35 against +7 / +5): nothing to tell them apart.
+    also restore a part whose bind bend explains at least the strokes the fit's explains
+      (support after >= before): PCK 0.894, 0.885, 0.744 (from 0.888, 0.875, 0.741) but it
+      turns *drawn* limbs to their bind bend (barbarian_throw's forearm angle 6.0 -> 9.8,
+      mage_throw_proportions 14.5 -> 24.5, a success lost), and CesiumMan's folded legs
+      in its occluded drawings stay folded (the whole leg back costs +0.165: its long
+      shins on empty paper): not adopted. Those legs are the open case: the thighs are
+      drawn, the fit folds them to hide the shins, and the energy prefers that.
 """
 
 import argparse
