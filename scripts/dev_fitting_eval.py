@@ -252,7 +252,9 @@ pipeline returns -- checked on knight_pickup_occluded 0.90 and cesiumman f039 1.
       clean 0.888, --first 0 0.875, --first 1 0.741, no clean success lost (the 9, 11 and
       20 cases where a part moved: clean 0.774 -> 0.794, 0.804 -> 0.816, 0.686 -> 0.747;
       depth order 0.752 -> 0.810, 0.765 -> 0.844, 0.713 -> 0.830); 0.06 instead of 0.08:
-      0.888, 0.875, 0.735. `make benchmark`: clean 0.889 0.851 0.48, perturbed 0.808.
+      0.888, 0.875, 0.735. Replayed on all 93 saved fits: clean 0.888 0.851 0.48 (angle
+      mean/median 22.3/12.2), --first 0 0.875 0.832 0.35 (25.4/15.8), --first 1 0.741
+      0.860 0.19 (30.3/19.1). `make benchmark`: clean 0.889 0.851 0.48, perturbed 0.808.
     tried after: also support <= 0.7 x the part's visible outline *at the fit* (a part
       that shows little but explains what it shows is drawn: barbarian_interact's arm,
       14 of 16 steps supported): on the same subsets PCK 0.794 -> 0.805, 0.816 -> 0.816,
@@ -268,6 +270,10 @@ pipeline returns -- checked on knight_pickup_occluded 0.90 and cesiumman f039 1.
       in its occluded drawings stay folded (the whole leg back costs +0.165: its long
       shins on empty paper): not adopted. Those legs are the open case: the thighs are
       drawn, the fit folds them to hide the shins, and the energy prefers that.
+    also restore, whatever the caps, when the bind bend explains the drawing better (the
+      drawing->model energy falls by > 0.01): never taken on the 93 -- CesiumMan's drawn
+      thighs do not lie where its straight bind leg does (the rise is +0.002), so the leg
+      would need a refit after it is put back.
 """
 
 import argparse
