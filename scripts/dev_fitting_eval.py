@@ -273,7 +273,13 @@ pipeline returns -- checked on knight_pickup_occluded 0.90 and cesiumman f039 1.
     also restore, whatever the caps, when the bind bend explains the drawing better (the
       drawing->model energy falls by > 0.01): never taken on the 93 -- CesiumMan's drawn
       thighs do not lie where its straight bind leg does (the rise is +0.002), so the leg
-      would need a refit after it is put back.
+      would need a refit after it is put back. Tried that: each limb not already put back goes back
+      whole and gets 10 LM iterations with the outline below its first bone left out of
+      model->drawing, kept when the part below stays unsupported and the energy without that
+      outline falls: CesiumMan f020_occluded 0.71 -> 0.75 (angle mean 31.7 -> 13.5), f004
+      0.46 -> 0.50, but arms elsewhere moved too (knight_pickup_occluded 0.90 -> 0.86):
+      clean 0.888 -> 0.888, --first 0 0.875 -> 0.874, --first 1 0.741 -> 0.747 -- not worth
+      a second refit in every solve; not adopted.
 """
 
 import argparse
