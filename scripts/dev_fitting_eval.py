@@ -280,6 +280,11 @@ pipeline returns -- checked on knight_pickup_occluded 0.90 and cesiumman f039 1.
       0.46 -> 0.50, but arms elsewhere moved too (knight_pickup_occluded 0.90 -> 0.86):
       clean 0.888 -> 0.888, --first 0 0.875 -> 0.874, --first 1 0.741 -> 0.747 -- not worth
       a second refit in every solve; not adopted.
+    depth ties broken toward the bind pose (the paper's stabiliser): of the limb depth flips
+      within 0.01 of the fit's energy that change the limb's angle error by > 20 degrees,
+      the fit already holds the one nearer the bind pose in 12 of 14 (clean and the first
+      perturbed half); of the other two, the flip helps one (mage_use_item_noisy's arm) and
+      hurts the other (knight_throw's right arm): no gain.
 """
 
 import argparse
