@@ -463,7 +463,7 @@ def test_reports_name_the_limbs_left_out_of_the_drawing(knight):
     assert "bind bend" not in describe(res, data, "Rig", 1, 0.5)
     res.undrawn_bones = ["upperleg.l", "upperleg.r"]
     line = describe(res, data, "Rig", 1, 0.5)
-    assert line.endswith("; not in the drawing, left at the bind bend: upperleg.l, upperleg.r"), line
+    assert line.endswith("; no strokes of their own: upperleg.l, upperleg.r, left at the bind bend"), line
     make_gp(knight, frames=(2,))
     job = StoryboardJob(bpy.context, bpy.context.scene.gesture3d)
     assert job.handle_event("TIMER") == "DONE"
@@ -471,7 +471,7 @@ def test_reports_name_the_limbs_left_out_of_the_drawing(knight):
     assert level == "INFO" and "bind bend" not in msg
     job.undrawn.append((2, ["lowerarm.l"]))
     level, msg = job.summary()
-    assert level == "INFO" and "1 frame(s) (frame 2: lowerarm.l) limbs not in the drawing" in msg, msg
+    assert level == "INFO" and "1 frame(s) (frame 2: lowerarm.l) limbs with no strokes of their own" in msg, msg
 
 
 def test_storyboard_bad_frame_is_reported_others_posed(knight):

@@ -65,8 +65,9 @@ class PoseResult:
     coverage : float, share of the drawing's contours explained by the embedding
     status : str, the 3D solve's status
     alternatives : list of PoseResult, further ranked solutions (best first), may be empty
-    undrawn_bones : list of str, the first bone of each limb the drawing does not show,
-        left at its bind bend by the mesh fit (fitting/undrawn.py); empty otherwise
+    undrawn_bones : list of str, the first bone of each limb that explains no strokes (left
+        out of the drawing, or hidden), left at its bind bend by the mesh fit
+        (fitting/undrawn.py); empty otherwise
     """
 
     method: str
@@ -91,12 +92,13 @@ class PoseResult:
         return self.method == "bind"
 
     def undrawn_note(self) -> str:
-        """``"; not in the drawing, left at the bind bend: upperleg.l, upperleg.r"`` when
-        the fit put limbs the drawing does not show back at their bind bend, else ``""``
-        (the end of the operator's and the command line's one-line report)."""
+        """``"; no strokes of their own: upperleg.l, upperleg.r, left at the bind bend"``
+        when the fit put limbs that explain no strokes (left out of the drawing, or hidden
+        behind another part) back at their bind bend, else ``""`` (the end of the
+        operator's and the command line's one-line report: the limbs to check first)."""
         if not self.undrawn_bones:
             return ""
-        return f"; not in the drawing, left at the bind bend: {', '.join(self.undrawn_bones)}"
+        return f"; no strokes of their own: {', '.join(self.undrawn_bones)}, left at the bind bend"
 
 
 def estimate_scale(drawing: Drawing, graph: JointGraph, skeleton: Skeleton) -> float:

@@ -69,7 +69,7 @@ def target_frame(context, settings):
 
 def describe(result, data, armature_name, frame, seconds) -> str:
     """The one INFO line of a pose: bones posed, method, coverage, time, solutions, and the
-    limbs the drawing does not show (left at their bind bend)."""
+    limbs that explain no strokes (left at their bind bend)."""
     label = " with the bind baseline" if result.is_baseline else f" ({result.method})"
     cov = getattr(result, "coverage", float("nan"))
     cov_txt = f", drawing coverage {cov:.0%}" if cov == cov else ""

@@ -62,7 +62,7 @@ class StoryboardJob:
         self.done: list[int] = []
         self.failed: list[tuple[int, str]] = []
         self.warned: list[tuple[int, str]] = []    # posed, but a rig constraint moved the keyed pose
-        self.undrawn: list[tuple[int, list]] = []  # posed, limbs not in the drawing left at the bind bend
+        self.undrawn: list[tuple[int, list]] = []  # posed, limbs with no strokes left at the bind bend
         self.started = time.perf_counter()
 
     @property
@@ -131,8 +131,8 @@ class StoryboardJob:
             msg += f"; on {len(self.warned)} frame(s) (frame {frame}) {why[0].lower()}{why[1:]}"
         if self.undrawn:
             frame, names = self.undrawn[0]
-            msg += (f"; on {len(self.undrawn)} frame(s) (frame {frame}: {', '.join(names)}) limbs not "
-                    f"in the drawing were left at their bind bend")
+            msg += (f"; on {len(self.undrawn)} frame(s) (frame {frame}: {', '.join(names)}) limbs with "
+                    f"no strokes of their own were left at their bind bend")
         return ("WARNING" if cancelled or self.failed or self.warned else "INFO"), msg
 
 
