@@ -96,7 +96,7 @@ def test_legs_left_out_of_the_drawing_come_back_to_their_bind_bend(knight):
     # the same through the fit: the LM has no strokes to pull the legs down; the last step does
     opts = {"search": "none", "coarse_iterations": 3, "iterations": 6}
     res = fit_pose_to_drawing(sk, g, drawing, SCALE, [(folded, np.zeros(3))], options=opts)
-    assert {sk.bone_names[model.posing_bones[k]] for k in res.undrawn} == names
+    assert {sk.bone_names[b] for b in res.undrawn} == names
     assert _foot_error(sk, g, res.deltas, bind, H) < 0.03
     kept = fit_pose_to_drawing(sk, g, drawing, SCALE, [(folded, np.zeros(3))],
                                options=dict(opts, undrawn_support=-1))

@@ -242,7 +242,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         energy["fit_skipped"] = "no mesh triangles"  # e.g. a point-cloud skin: nothing to fit
     elif fit:
         from .depth.limits import project_pose
-        from .fitting import bind_starts, fit_pose_to_drawing, skin_model_for
+        from .fitting import bind_starts, fit_pose_to_drawing
         starts = [(depth.deltas, depth.root_translation)]
         starts += [(d.deltas, d.root_translation) for d in alt_depths[:FIT_ALTERNATIVES]]
         starts += bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG)
@@ -256,8 +256,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         energy["fit_start"] = float(getattr(fitted, "best_start", -1))
         energy["fit_group"] = float(fitted.group)
         energy["fit_undrawn_parts"] = float(len(fitted.undrawn))
-        undrawn_bones = [skeleton.bone_names[skin_model_for(skeleton).posing_bones[k]]
-                         for k in fitted.undrawn]
+        undrawn_bones = [skeleton.bone_names[b] for b in fitted.undrawn]
         t4 = time.perf_counter()
         timings["fit_mesh"] = t4 - t3
         timings["total"] = t4 - t0

@@ -114,11 +114,13 @@ class FitOptions:
 class FitResult:
     """deltas (B, 3, 3), root_translation (3,) (offset-0 drawing frame), joints_3d (J, 3),
     energy (data energy at ``sigma_eval`` plus the hinge term of the returned pose, after the
-    stub step; ``per_start`` holds each run's before it), per_start (list of dicts:
-    start index, initial and final energy, iterations, whether it returned to its start,
-    whether it is a basin hop), timings (seconds), best_start; of the winning list of starts
-    when :func:`fit_pose_to_drawing` had restarts: group (its index, 0 for the initial
-    poses) and group_energies (every list's final energy)."""
+    stub and undrawn-limb steps; ``per_start`` holds each run's before them), per_start
+    (list of dicts: start index, initial and final energy, iterations, whether it returned
+    to its start, whether it is a basin hop), timings (seconds), best_start; of the winning
+    list of starts when :func:`fit_pose_to_drawing` had restarts: group (its index, 0 for
+    the initial poses) and group_energies (every list's final energy); undrawn: the bone
+    indices where a part that explains no strokes went back to its bind bend
+    (:mod:`.undrawn`)."""
 
     deltas: np.ndarray
     root_translation: np.ndarray
@@ -289,16 +291,32 @@ class _Problem:
         return Ju, Jv
 
     # -- energy --------------------------------------------------------------------
-    def data_energy(self, ev, sigma):
-        o = self.o
+    @staticmethod
+    def drawing_term(ev, sigma):
+        """The drawing → model term of :meth:`data_energy`, unweighted: the mean
+        Geman–McClure cost over the drawing samples."""
         _, _, rn, rt = ev["dm"]
         x2 = (rn ** 2 + rt ** 2) / sigma ** 2
-        e_dm = np.mean(x2 / (1 + x2))
+        return np.mean(x2 / (1 + x2))
+
+    def data_energy(self, ev, sigma):
+        o = self.o
+        e_dm = self.drawing_term(ev, sigma)
         _, rn2, rt2 = ev["md"]
         x2b = (rn2 ** 2 + rt2 ** 2) / sigma ** 2
         w = ev["w"] / ev["w"].sum()
         e_md = np.sum(w * x2b / (1 + x2b))
         return o.w_drawing_to_model * e_dm + o.w_model_to_drawing * e_md
+
+    def checked_energy(self, deltas, t, sigma=None):
+        """``(ev, energy)`` at a pose, with visibility: the data energy at ``sigma``
+        (None: ``sigma_eval``) plus the hinge term — the energy that ranks the starts and
+        checks discrete moves; ``(None, inf)`` when no contour sample is visible."""
+        ev = self.evaluate(deltas, t, visibility=self.o.visibility)
+        if ev is None:
+            return None, float("inf")
+        sigma = self.o.sigma_eval if sigma is None else sigma
+        return ev, float(self.data_energy(ev, sigma)) + self.hinge_energy(deltas)
 
     def prior_residuals(self, deltas, t, init):
         """(θ (P, 3) relative rotation vectors vs the initial pose, λ (P,), dt (2,) in H)."""
@@ -573,7 +591,8 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
             problem, best.deltas, best.root_translation, support_ratio=opts.undrawn_support,
             max_drawing_rise=opts.undrawn_drawing_rise, max_energy_rise=opts.undrawn_energy_rise)
         if restored:
-            best.deltas, best.energy, best.undrawn = d, e, restored
+            best.deltas, best.energy = d, e
+            best.undrawn = [int(b) for b in problem.m.posing_bones[restored]]
             best.joints_3d = joint_positions(skeleton, graph, d, best.root_translation)
         best.timings["undrawn"] = time.perf_counter() - t_u
         best.timings["total"] = best.timings.get("total", 0.0) + best.timings["undrawn"]
@@ -628,10 +647,7 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
         field = DistanceField(drawing)
         if opts.search_verify > 0:
             def energy(d, t):
-                ev = problem.evaluate(d, t, visibility=opts.visibility)
-                if ev is None:
-                    return float("inf")
-                return problem.data_energy(ev, opts.search_sigma) + problem.hinge_energy(d)
+                return problem.checked_energy(d, t, opts.search_sigma)[1]
 
         def search(d, t, verified=True, rolls_deg=opts.search_rolls_deg):
             return search_limbs(problem, d, t, field, *opts.search_dirs,
@@ -810,10 +826,7 @@ def _straighten_stubs(problem: _Problem, deltas, t, e_best):
         if not ks:
             continue
         d2 = straightened_stubs(problem.m, problem.sk, d, ks)
-        ev = problem.evaluate(d2, t, visibility=o.visibility)
-        if ev is None:
-            continue
-        e2 = float(problem.data_energy(ev, o.sigma_eval)) + problem.hinge_energy(d2)
+        _, e2 = problem.checked_energy(d2, t)
         if e2 < e + o.stub_tolerance:
             d, e = d2, e2
     return d, e

@@ -51,13 +51,6 @@ def part_support(problem, ev, slots, sigma: float):
     return support, visible
 
 
-def drawing_energy(ev, sigma: float) -> float:
-    """The drawing → model term alone (mean Geman–McClure over drawing samples)."""
-    _, _, rn, rt = ev["dm"]
-    x2 = (rn ** 2 + rt ** 2) / sigma ** 2
-    return float(np.mean(x2 / (1 + x2)))
-
-
 def restore_undrawn_limbs(problem, deltas, t, *, support_ratio=0.2, max_drawing_rise=0.01,
                           max_energy_rise=0.08):
     """``(deltas (B, 3, 3), energy, restored)``: each limb chain's whole limb, else the limb
@@ -69,18 +62,10 @@ def restore_undrawn_limbs(problem, deltas, t, *, support_ratio=0.2, max_drawing_
     problem : :class:`~.fit._Problem`; deltas (B, 3, 3) world-frame bone rotations;
     t (3,) root translation. Chains are taken in :func:`~.search.limb_chains` order, each
     seen at the pose the earlier ones left."""
-    o = problem.o
-    sigma = o.sigma_eval
-    vis = o.visibility
-
-    def evaluate(d):
-        ev = problem.evaluate(d, t, visibility=vis)
-        if ev is None:
-            return None, float("inf")
-        return ev, float(problem.data_energy(ev, sigma)) + problem.hinge_energy(d)
-
+    sigma = problem.o.sigma_eval
+    drawing_term = problem.drawing_term
     d = np.asarray(deltas, float)
-    ev, energy = evaluate(d)
+    ev, energy = problem.checked_energy(d, t)
     restored = []
     if ev is None:
         return d, energy, restored
@@ -90,12 +75,12 @@ def restore_undrawn_limbs(problem, deltas, t, *, support_ratio=0.2, max_drawing_
             slots = part_slots(problem.m, k)
             support, _ = part_support(problem, ev, slots, sigma)
             d2 = straightened_stubs(problem.m, problem.sk, d, chain[i:])
-            ev2, energy2 = evaluate(d2)
+            ev2, energy2 = problem.checked_energy(d2, t)
             if ev2 is None:
                 continue
             _, visible2 = part_support(problem, ev2, slots, sigma)
             if (visible2 > 0 and support <= support_ratio * visible2
-                    and drawing_energy(ev2, sigma) < drawing_energy(ev, sigma) + max_drawing_rise
+                    and drawing_term(ev2, sigma) < drawing_term(ev, sigma) + max_drawing_rise
                     and energy2 < energy + max_energy_rise):
                 d, ev, energy = d2, ev2, energy2
                 restored.append(k)
