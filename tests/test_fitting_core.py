@@ -114,6 +114,38 @@ def test_sample_jacobian_matches_finite_differences(knight_skeleton):
     assert np.abs(fd - an).max() < 1e-3 * np.abs(fd).max()
 
 
+
+def test_kept_evaluations_and_energies_equal_new_ones(knight_skeleton):
+    """The problem's memos (an LM step's accepted pose evaluated again with its Jacobian,
+    energy checks of poses seen before) return exactly what a new evaluation gives."""
+    from gesture3d_addon.core.fitting import fit as F
+    sk, g = knight_skeleton
+    rng = np.random.default_rng(4)
+    D = _random_pose(sk, rng, 0.3)
+    t = np.array([0.02, 0.0, -0.03])
+    scale = 0.005
+    drawing = render_contour_drawing(sk, D, t, scale)
+    model = build_skin_model(sk)
+    poses = [(_random_pose(sk, rng, 0.2), t) for _ in range(F._Problem.RECENT_EVALUATIONS + 2)]
+    kept = F._Problem(sk, model, drawing, scale, FitOptions())
+    first = [kept.evaluate(d, tt, visibility=False) for d, tt in poses]
+    again = kept.evaluate(*poses[-1], need_jac=True, visibility=False)
+    assert again is first[-1]                          # the kept result, Jacobian added
+    assert kept.evaluate(*poses[0], visibility=False) is not first[0]   # pushed out
+    new = F._Problem(sk, model, drawing, scale, FitOptions()).evaluate(
+        *poses[-1], need_jac=True, visibility=False)
+    for key in ("pts", "Ju", "Jv"):
+        assert np.array_equal(again[key], new[key])
+    assert np.array_equal(again["md"][1], new["md"][1])
+    # a different visibility is a different evaluation
+    assert kept.evaluate(*poses[-1], visibility=True) is not first[-1]
+    for sigma in (None, 0.03):
+        e = kept.energy_at(*poses[1], sigma)
+        assert e == kept.energy_at(*poses[1], sigma)
+        fresh = F._Problem(sk, model, drawing, scale, FitOptions())
+        assert e == fresh.checked_energy(*poses[1], sigma)[1]
+    assert kept.energy_at(*poses[1], 0.03) != kept.energy_at(*poses[1])
+
 @pytest.fixture(scope="module")
 def knight_skeleton():
     import bpy

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -205,6 +206,23 @@ class _Problem:
         self.P = P
         self.n_params = 3 * P + 2
         self.hinges = hinge_pairs(model, skeleton)
+        # a fit evaluates the same pose again and again: an LM step's accepted trial pose
+        # at once with the Jacobian, the searches' and hops' energy checks the current
+        # pose and the starts (a quarter of a fit's evaluations). Both memos give the very
+        # values a new evaluation would (evaluate is a function of its arguments)
+        self._recent_evaluations = OrderedDict()   # (pose key, visibility) -> ev, the last few
+        self._checked_energies = {}                # (pose key, sigma) -> checked energy
+
+    #: evaluations :meth:`evaluate` keeps (with their Jacobians, ~2 MB each)
+    RECENT_EVALUATIONS = 4
+    #: checked energies :meth:`energy_at` keeps (a fit makes ~1000)
+    CHECKED_ENERGIES = 20000
+
+    @staticmethod
+    def pose_key(deltas, t) -> bytes:
+        """The exact bytes of a pose ``(deltas (B, 3, 3), t (3,))``, a memo key."""
+        return (np.ascontiguousarray(deltas, dtype=float).tobytes()
+                + np.ascontiguousarray(t, dtype=float).tobytes())
 
     def hinge_energy(self, deltas) -> float:
         """``hinge_weight`` × the backward fold of knees and elbows (radians, hinges.py)."""
@@ -216,7 +234,28 @@ class _Problem:
     def evaluate(self, deltas, t, need_jac=False, occlusion=None, visibility=None):
         """Everything at one pose: correspondences, distances, and (optionally) the
         Jacobian pieces. ``occlusion``: an :class:`OcclusionMap` to reuse (trial steps
-        reuse the last accepted pose's); None computes one when visibility is on."""
+        reuse the last accepted pose's); None computes one when visibility is on.
+        Without ``occlusion`` the last few results are kept: a pose evaluated again
+        returns the kept (shared, read-only) dict, its Jacobian added when asked."""
+        use_vis = self.o.visibility if visibility is None else visibility
+        key = None
+        if occlusion is None:
+            key = (self.pose_key(deltas, t), bool(use_vis))
+            recent = self._recent_evaluations
+            if key in recent:
+                recent.move_to_end(key)
+                ev = recent[key]
+                if ev is not None and need_jac and "Ju" not in ev:
+                    ev["Ju"], ev["Jv"] = self._sample_jacobian(ev)
+                return ev
+        ev = self._evaluate(deltas, t, need_jac, occlusion, use_vis)
+        if key is not None:
+            recent[key] = ev
+            while len(recent) > self.RECENT_EVALUATIONS:
+                recent.popitem(last=False)
+        return ev
+
+    def _evaluate(self, deltas, t, need_jac, occlusion, use_vis):
         m, s, o = self.m, self.s, self.o
         R, T, heads = slot_transforms(m, self.sk, deltas, t)
         posed = skin(m, R, T)
@@ -226,7 +265,6 @@ class _Problem:
                                                     o.max_model_samples)
         if len(pts) == 0:
             return None
-        use_vis = o.visibility if visibility is None else visibility
         occ = None
         if use_vis:
             occ = occlusion
@@ -317,6 +355,17 @@ class _Problem:
             return None, float("inf")
         sigma = self.o.sigma_eval if sigma is None else sigma
         return ev, float(self.data_energy(ev, sigma)) + self.hinge_energy(deltas)
+
+    def energy_at(self, deltas, t, sigma=None) -> float:
+        """The energy of :meth:`checked_energy`, kept per pose and σ (the same value)."""
+        sigma = self.o.sigma_eval if sigma is None else float(sigma)
+        key = (self.pose_key(deltas, t), sigma)
+        e = self._checked_energies.get(key)
+        if e is None:
+            e = self.checked_energy(deltas, t, sigma)[1]
+            if len(self._checked_energies) < self.CHECKED_ENERGIES:
+                self._checked_energies[key] = e
+        return e
 
     def prior_residuals(self, deltas, t, init):
         """(θ (P, 3) relative rotation vectors vs the initial pose, λ (P,), dt (2,) in H)."""
@@ -467,10 +516,7 @@ class _Run:
         """Data energy at ``sigma_eval`` with visibility (the ranking of starts)."""
         if self.ev is None:
             return float("inf")
-        ev = self.ev
-        if self.p.o.visibility and not self.vis:
-            ev = self.p.evaluate(self.d, self.t, need_jac=False, visibility=True)
-        return float(self.p.data_energy(ev, self.p.o.sigma_eval)) + self.p.hinge_energy(self.d)
+        return self.p.energy_at(self.d, self.t)
 
     def settle(self):
         """Return to the start when the fit ended above it (at ``sigma_eval``, with
@@ -647,7 +693,7 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
         field = DistanceField(drawing)
         if opts.search_verify > 0:
             def energy(d, t):
-                return problem.checked_energy(d, t, opts.search_sigma)[1]
+                return problem.energy_at(d, t, opts.search_sigma)
 
         def search(d, t, verified=True, rolls_deg=opts.search_rolls_deg):
             return search_limbs(problem, d, t, field, *opts.search_dirs,
@@ -826,7 +872,7 @@ def _straighten_stubs(problem: _Problem, deltas, t, e_best):
         if not ks:
             continue
         d2 = straightened_stubs(problem.m, problem.sk, d, ks)
-        _, e2 = problem.checked_energy(d2, t)
+        e2 = problem.energy_at(d2, t)
         if e2 < e + o.stub_tolerance:
             d, e = d2, e2
     return d, e
