@@ -158,7 +158,10 @@ def skin(model: SkinModel, R: np.ndarray, T: np.ndarray, index=None) -> np.ndarr
     W = model.weights if index is None else model.weights[index]
     X = model.vertices if index is None else model.vertices[index]
     M = W @ R.reshape(-1, 9)                       # (V, 9) blended linear parts
-    out = (M.reshape(-1, 3, 3) * X[:, None, :]).sum(axis=2)
+    out = np.empty((len(X), 3))
+    x0, x1, x2 = X[:, 0], X[:, 1], X[:, 2]
+    for i in range(3):                             # row i of M times X, column by column
+        out[:, i] = M[:, 3 * i] * x0 + M[:, 3 * i + 1] * x1 + M[:, 3 * i + 2] * x2
     return out + W @ T
 
 
@@ -171,7 +174,9 @@ def facing(model: SkinModel, posed: np.ndarray):
     # y component of cross(b − a, c − a), and the area for degeneracy.
     u, w = b - a, c - a
     ny = u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2]
-    scale = np.abs(u).max(axis=1) * np.abs(w).max(axis=1) + 1e-300
+    au, aw = np.abs(u), np.abs(w)
+    scale = (np.maximum(np.maximum(au[:, 0], au[:, 1]), au[:, 2])     # column-wise: the
+             * np.maximum(np.maximum(aw[:, 0], aw[:, 1]), aw[:, 2]) + 1e-300)  # row max, faster
     return ny < -1e-9 * scale, ny > 1e-9 * scale
 
 
