@@ -136,8 +136,8 @@ def run_tasks(tasks, jobs, timeout, log):
             with open(tp, "w") as f:
                 json.dump(t, f)
             lf = open(tmp / f"log{k}.txt", "w")
-            # with several workers each solve gets one core: the fit's restart runs after
-            # its first list of starts instead of beside it (same results)
+            # with several workers each solve gets one core, whatever the caller's
+            # GESTURE3D_FIT_THREADS (the same results on any number of threads)
             env = dict(os.environ, GESTURE3D_FIT_THREADS="1") if jobs > 1 else None
             p = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--worker",
                                   str(tp), str(op)], stdout=lf, stderr=subprocess.STDOUT,
@@ -397,10 +397,10 @@ solving, writing the pose); peak MB: the peak resident memory of the worker proc
 (Blender included; it is {base_mb} MB after the character is loaded). The whole command
 (`scripts/gesture3d.py pose`, Blender start-up included) is timed on one case per character. A case whose solve
 raised counts as PCK 0 and unsuccessful, and is left out of the angle, depth and time
-columns (see `errors`). With more than one job at a time each worker fits on one thread
-(`GESTURE3D_FIT_THREADS=1`): a single solve on an idle 2-core machine runs the fit's two
-lists of starts side by side, 11–18% faster than the solve times here, with the same
-results.
+columns (see `errors`). Each solve runs on one core: the fit holds Python's GIL for most
+of its time, so running its two lists of starts on two threads
+(`GESTURE3D_FIT_THREADS=2`) was no faster; a single solve on an idle machine takes about
+the solve time here.
 
 Note on glTF bones: Blender's glTF importer guesses bone tails (CesiumMan's and the Fox's
 point sideways or up rather than at the child joint), so the angle error of those bones

@@ -574,18 +574,17 @@ class _Run:
 
 
 def _fit_threads_default() -> int:
-    """``GESTURE3D_FIT_THREADS`` if set (e.g. 1 when several solves already run side by
-    side, as the benchmark's workers do), else 2 on a machine with two cores or more."""
+    """``GESTURE3D_FIT_THREADS`` if set, else 1."""
     env = os.environ.get("GESTURE3D_FIT_THREADS", "").strip()
     if env.isdigit() and int(env) > 0:
         return int(env)
-    return max(1, min(2, os.cpu_count() or 1))
+    return 1
 
 
-#: Threads the lists of starts of :func:`fit_pose_to_drawing` run on at once (numpy's
-#: loops and scipy's KD-tree queries release the GIL: a single solve with its restart on
-#: an idle 2-core machine takes 0.82-0.89 of its one-thread time; with two solves already
-#: side by side the threads only contend, ~10% slower).
+#: Threads the lists of starts of :func:`fit_pose_to_drawing` run on at once. One: the fit
+#: holds the GIL for most of its time (many small numpy operations), so two threads on an
+#: idle 2-core machine were no faster (five clean drawings: 51.96 s against 50.84 s one
+#: after the other, the same results); set ``GESTURE3D_FIT_THREADS`` to try more.
 FIT_THREADS = _fit_threads_default()
 
 
