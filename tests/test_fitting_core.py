@@ -636,7 +636,8 @@ def test_bind_start_centres_the_skins_outline_not_the_joints():
 
 def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     """``restarts``: each list of starts is fitted on its own and the lowest final energy
-    wins; the first list wins a tie; two threads give the same result as one."""
+    wins; the first list wins a tie; two threads give the same result as one; the restarts
+    run only when the first list's energy is not below ``restart_energy``."""
     sk, g = knight_skeleton
     scale = 0.005
     bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
@@ -647,7 +648,7 @@ def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
                                         (sk.n_bones, 1, 1)))
     # the undrawn-limb step after the choice is tested on its own
     opts = {"search": "none", "coarse_iterations": 4, "iterations": 8, "stub_tolerance": -1,
-            "undrawn_support": -1}
+            "undrawn_support": -1, "restart_energy": 0.0}
     far = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))], options=opts)
     near = fit_pose_to_drawing(sk, g, drawing, scale, [(bind, np.zeros(3))], options=opts)
     assert near.energy < far.energy
@@ -665,3 +666,10 @@ def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     tie = fit_pose_to_drawing(sk, g, drawing, scale, [(bind, np.zeros(3))], options=opts,
                               restarts=[[(bind, np.zeros(3))]])
     assert tie.group == 0 and tie.energy == near.energy
+    # the first fit below restart_energy: no restart; at it: the restart runs and wins
+    for limit, runs in ((far.energy * (1 + 1e-9), 1), (far.energy, 2)):
+        r = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))],
+                                options={**opts, "restart_energy": limit},
+                                restarts=[[(bind, np.zeros(3))]])
+        assert len(r.group_energies) == runs and r.group == runs - 1
+        assert r.energy == (far.energy if runs == 1 else near.energy)

@@ -109,6 +109,10 @@ class FitOptions:
                                         # bind bend (undrawn.py; negative: off) ...
     undrawn_drawing_rise: float = 0.01  # ... when the drawing -> model energy rises less than this
     undrawn_energy_rise: float = 0.08   # ... and the whole energy less than this
+    restart_energy: float = 0.1         # fit_pose_to_drawing's restarts run only when the fit
+                                        # from the first list of starts ends at or above this
+                                        # energy (0: always): below it the fit explains the
+                                        # drawing (clean successes end at 0.02-0.07)
 
 
 @dataclass
@@ -119,7 +123,8 @@ class FitResult:
     (list of dicts: start index, initial and final energy, iterations, whether it returned
     to its start, whether it is a basin hop), timings (seconds), best_start; of the winning
     list of starts when :func:`fit_pose_to_drawing` had restarts: group (its index, 0 for
-    the initial poses) and group_energies (every list's final energy); undrawn: the bone
+    the initial poses) and group_energies (the final energy of every list that ran: the
+    restarts run only when the first list's ends at or above ``restart_energy``); undrawn: the bone
     indices where a part that explains no strokes went back to its bind bend
     (:mod:`.undrawn`)."""
 
@@ -581,7 +586,7 @@ def _fit_threads_default() -> int:
     return 1
 
 
-#: Threads the lists of starts of :func:`fit_pose_to_drawing` run on at once. One: the fit
+#: Threads the restarts of :func:`fit_pose_to_drawing` run on at once. One: the fit
 #: holds the GIL for most of its time (many small numpy operations), so two threads on an
 #: idle 2-core machine were no faster (five clean drawings: 51.96 s against 50.84 s one
 #: after the other, the same results); set ``GESTURE3D_FIT_THREADS`` to try more.
@@ -590,11 +595,12 @@ FIT_THREADS = _fit_threads_default()
 
 def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, options=None,
                         restarts=(), threads=None) -> FitResult:
-    """The fit of :func:`_fit` from ``initial_poses`` and then, each on its own, from every
-    list of starts in ``restarts`` (its own limb search, coarse runs, continuation and basin
-    hops); the lowest final energy wins (the first on a tie). ``FitResult.group`` says
-    which list (0: ``initial_poses``), ``group_energies`` each one's final energy;
-    ``timings`` add up over the lists (``wall``: the whole call). The lists run on
+    """The fit of :func:`_fit` from ``initial_poses`` and then, when its energy is not
+    below ``FitOptions.restart_energy``, each on its own, from every list of starts in
+    ``restarts`` (its own limb search, coarse runs, continuation and basin hops); the
+    lowest final energy wins (the first on a tie). ``FitResult.group`` says which list
+    (0: ``initial_poses``), ``group_energies`` the final energy of each one that ran;
+    ``timings`` add up over the lists (``wall``: the whole call). The restarts run on
     ``threads`` threads at once (None: :data:`FIT_THREADS`; 1: one after the other).
     Last, on the winning fit only, limbs that explain no strokes go back to their bind
     bend (:func:`~.undrawn.restore_undrawn_limbs`, ``FitOptions.undrawn_*``;
@@ -604,20 +610,26 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
     the hops start from the best of them), so slightly different starts end in different
     basins, and a second funnel's lower energy is usually the better pose (dev eval: the
     lower of two funnels whose bind poses were centred on the drawing by the joints' and
-    by the skin's box: clean PCK@0.05 0.859 / 0.857 alone, 0.880 together)."""
+    by the skin's box: clean PCK@0.05 0.859 / 0.857 alone, 0.880 together). Why not
+    always: below ``restart_energy`` the first fit already explains the drawing, and where a
+    restart then ends lower the poses are about as good (benchmark, all 93 drawings, first
+    fit below 0.1 in 45; in the 17 of them where the restart ended lower, the first fit's
+    pose has 2 successes more and 2 fewer) -- a solve's mean time drops by a fifth."""
     from .threads import single_blas_thread
-    groups = [initial_poses, *restarts]
-    n_threads = max(1, min(FIT_THREADS if threads is None else int(threads), len(groups)))
+    opts = _options(options)
     t0 = time.perf_counter()
     with single_blas_thread():
+        results = [_fit(skeleton, graph, drawing, scale, initial_poses, opts)]
+        groups = list(restarts) if not results[0].energy < opts.restart_energy else []
+        n_threads = max(1, min(FIT_THREADS if threads is None else int(threads), len(groups)))
         if n_threads > 1:
             # the lists are independent: the same results as one after the other
             from concurrent.futures import ThreadPoolExecutor
             with ThreadPoolExecutor(n_threads) as pool:
-                results = list(pool.map(
-                    lambda g: _fit(skeleton, graph, drawing, scale, g, options), groups))
+                results += list(pool.map(
+                    lambda g: _fit(skeleton, graph, drawing, scale, g, opts), groups))
         else:
-            results = [_fit(skeleton, graph, drawing, scale, g, options) for g in groups]
+            results += [_fit(skeleton, graph, drawing, scale, g, opts) for g in groups]
     energies = [r.energy for r in results]
     k = int(np.argmin(energies))
     best = results[k]
@@ -626,7 +638,6 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
         if r is not best:
             for key, v in r.timings.items():
                 best.timings[key] = best.timings.get(key, 0.0) + v
-    opts = _options(options)
     if opts.undrawn_support >= 0:
         # after the choice between the lists: restoring a part adds outline on empty paper,
         # which must not count against the list whose fit hid it
@@ -641,7 +652,7 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
             best.joints_3d = joint_positions(skeleton, graph, d, best.root_translation)
         best.timings["undrawn"] = time.perf_counter() - t_u
         best.timings["total"] = best.timings.get("total", 0.0) + best.timings["undrawn"]
-    if len(results) > 1 or opts.undrawn_support >= 0:
+    if restarts or opts.undrawn_support >= 0:
         best.timings["wall"] = time.perf_counter() - t0
     return best
 
