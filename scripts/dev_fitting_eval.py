@@ -285,6 +285,32 @@ pipeline returns -- checked on knight_pickup_occluded 0.90 and cesiumman f039 1.
       the fit already holds the one nearer the bind pose in 12 of 14 (clean and the first
       perturbed half); of the other two, the flip helps one (mage_use_item_noisy's arm) and
       hurts the other (knight_throw's right arm): no gain.
+Measured 2026-12-16, session 11 (speed; the values of 02b76e6 and 37127a0 are those of
+c556231 to the bit):
+
+    a quarter of a fit's evaluations were repeats (knight_hit with its restart: 1826
+      evaluations, 1370 poses): an LM step's accepted trial evaluated again at once for the
+      Jacobian (201), energy checks of poses checked before (the starts, the current pose in
+      the hops). _Problem keeps the last 4 evaluations and every checked energy
+      (energy_at); with skin and facing computed column by column (2-2.5x faster, the same
+      bits), five clean drawings one after the other: 64.95 -> 50.84 s; `make benchmark`
+      solve median clean 15.4 -> 13.6 s (two solves side by side share the memory bus).
+    two threads for the two lists of starts (FIT_THREADS=2, the old default): 51.96 s on
+      the same five against 50.84 s on one -- the fit holds the GIL; the default is 1.
+    the restart only when the first list's fit ends at or above restart_energy: both
+      funnels fitted apart on all 93 (undrawn step after the choice as in the pipeline),
+      the rule replayed (the first row is --opt 'restart_energy=0', the adopted one the
+      default): clean PCK / success, perturbed PCK / success, mean s:
+        always (as before)  0.888 0.484  0.808 0.274  11.2
+        below 0.06 skips    0.888 0.484  0.810 0.290  10.0
+        below 0.08 skips    0.890 0.484  0.809 0.258   9.1
+        below 0.10 skips    0.891 0.516  0.809 0.258   8.8   (45 of 93 skip; adopted)
+        below 0.12 skips    0.872 0.484  0.809 0.258   8.3
+        never               0.857 0.452  0.774 0.177   ~6.8
+      the restart ended lower in 51 of 93; where that happened below 0.1 (17), the first
+      fit's pose kept 2 successes (knight_hit clean, cesiumman f039 occluded) and lost 2
+      (fox_walk_f007 and mage_use_item noisy): small energy differences there do not pick
+      the better pose.
 """
 
 import argparse
