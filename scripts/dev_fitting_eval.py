@@ -304,13 +304,18 @@ c556231 to the bit):
         always (as before)  0.888 0.484  0.808 0.274  11.2
         below 0.06 skips    0.888 0.484  0.810 0.290  10.0
         below 0.08 skips    0.890 0.484  0.809 0.258   9.1
-        below 0.10 skips    0.891 0.516  0.809 0.258   8.8   (45 of 93 skip; adopted)
+        below 0.10 skips    0.891 0.516  0.809 0.258   8.8   (45 of 93 skip)
         below 0.12 skips    0.872 0.484  0.809 0.258   8.3
         never               0.857 0.452  0.774 0.177   ~6.8
       the restart ended lower in 51 of 93; where that happened below 0.1 (17), the first
       fit's pose kept 2 successes (knight_hit clean, cesiumman f039 occluded) and lost 2
-      (fox_walk_f007 and mage_use_item noisy): small energy differences there do not pick
-      the better pose.
+      (fox_walk_f007 and mage_use_item noisy). `make benchmark` with 0.1 (b4a5b97): clean
+      0.892 0.862 0.52, perturbed 0.809, solve median 13.6 -> 8.0 s clean, 13.1 -> 8.6 s
+      all 93. The held-out check (`make benchmark-holdout`) says no: clean PCK 0.869 ->
+      0.858, angle median 9.4 -> 10.4, depth 0.878 -> 0.858, success 0.667 -> 0.611
+      (barbarian_use_item 0.95 -> 0.71), perturbed 0.771 -> 0.769; of its 10 changed
+      drawings 8 have worse bone angles -- over both sets the restart's lower energy was
+      the better pose in 18 of 27. Kept as FitOptions.restart_energy, default 0 (always).
 """
 
 import argparse

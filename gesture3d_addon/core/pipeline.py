@@ -36,8 +36,8 @@ DEFAULT_METHOD = "gesture3d_fit"
 FIT_BIND_YAWS_DEG = (-40.0, 0.0, 40.0)
 #: The mesh fit runs once from the matcher's pose and the bind poses centred on the drawing
 #: by their joints' box, and once more (a restart, ``fit_pose_to_drawing(restarts=...)``)
-#: from the bind poses centred by their skin's box when the first run ends at or above
-#: ``FitOptions.restart_energy``; the lower energy wins. False: one run.
+#: from the bind poses centred by their skin's box (when the first run ends at or above
+#: ``FitOptions.restart_energy``, by default always); the lower energy wins. False: one run.
 FIT_SKIN_CENTRED_RESTART = True
 #: Matcher alternatives lifted to 3D to start the mesh fit (0: the best embedding only; on
 #: the benchmark more bind yaws and basin hops paid better than the alternatives).

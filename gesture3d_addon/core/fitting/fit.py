@@ -109,10 +109,11 @@ class FitOptions:
                                         # bind bend (undrawn.py; negative: off) ...
     undrawn_drawing_rise: float = 0.01  # ... when the drawing -> model energy rises less than this
     undrawn_energy_rise: float = 0.08   # ... and the whole energy less than this
-    restart_energy: float = 0.1         # fit_pose_to_drawing's restarts run only when the fit
+    restart_energy: float = 0.0         # fit_pose_to_drawing's restarts run only when the fit
                                         # from the first list of starts ends at or above this
-                                        # energy (0: always): below it the fit explains the
-                                        # drawing (clean successes end at 0.02-0.07)
+                                        # energy (0: always). 0.1 skips half of them (mean solve
+                                        # -21%) but costs accuracy on the held-out drawings
+                                        # (fit_pose_to_drawing's docstring)
 
 
 @dataclass
@@ -610,11 +611,14 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
     the hops start from the best of them), so slightly different starts end in different
     basins, and a second funnel's lower energy is usually the better pose (dev eval: the
     lower of two funnels whose bind poses were centred on the drawing by the joints' and
-    by the skin's box: clean PCK@0.05 0.859 / 0.857 alone, 0.880 together). Why not
-    always: below ``restart_energy`` the first fit already explains the drawing, and where a
-    restart then ends lower the poses are about as good (benchmark, all 93 drawings, first
-    fit below 0.1 in 45; in the 17 of them where the restart ended lower, the first fit's
-    pose has 2 successes more and 2 fewer) -- a solve's mean time drops by a fifth."""
+    by the skin's box: clean PCK@0.05 0.859 / 0.857 alone, 0.880 together). Skipping the
+    restart when the first fit ends below ``restart_energy`` = 0.1 (it seems to explain the
+    drawing then) halves the solve time of half the drawings (benchmark median 13.1 ->
+    8.6 s), but the restart's lower energy was the better pose in 18 of the 27 drawings
+    where the choice changed (bone angles): on the benchmark clean PCK@0.05 0.889 ->
+    0.892, perturbed 0.808 -> 0.809, on the held-out drawings clean 0.869 -> 0.858
+    (barbarian_use_item 0.95 -> 0.71), success 0.667 -> 0.611 -- so the default is 0,
+    always."""
     from .threads import single_blas_thread
     opts = _options(options)
     t0 = time.perf_counter()
