@@ -114,7 +114,6 @@ def test_sample_jacobian_matches_finite_differences(knight_skeleton):
     assert np.abs(fd - an).max() < 1e-3 * np.abs(fd).max()
 
 
-
 def test_kept_evaluations_and_energies_equal_new_ones(knight_skeleton):
     """The problem's memos (an LM step's accepted pose evaluated again with its Jacobian,
     energy checks of poses seen before) return exactly what a new evaluation gives."""
