@@ -133,28 +133,32 @@ def _part_scores(part, Y, scale, field, tau, alpha=0.5, coverage=None, occlusion
 
     Only the contour edges of each candidate (a small share of the part's edges) are
     measured: they are gathered as (candidate, edge) pairs."""
-    C = len(Y)
+    C, n = Y.shape[:2]
     tri = part.ltris
-    x, z = np.ascontiguousarray(Y[..., 0]), np.ascontiguousarray(Y[..., 2])   # (C, n)
-    xa, xb, xc = x[:, tri[:, 0]], x[:, tri[:, 1]], x[:, tri[:, 2]]
-    za, zb, zc = z[:, tri[:, 0]], z[:, tri[:, 1]], z[:, tri[:, 2]]
-    ny = (zb - za) * (xc - xa) - (xb - xa) * (zc - za)          # (C, T) view-axis normal
-    nf = part.inc @ (ny < 0).T.astype(float)                    # (E, C) front faces per edge
-    nb = part.inc @ (ny > 0).T.astype(float)
+    # vertex-major (n, C) columns: a triangle's corners are whole rows (fast gathers), and
+    # (T, C) face signs are what the incidence product takes
+    x, z = Y[..., 0].T.copy(), Y[..., 2].T.copy()                # (n, C)
+    xa, xb, xc = x[tri[:, 0]], x[tri[:, 1]], x[tri[:, 2]]
+    za, zb, zc = z[tri[:, 0]], z[tri[:, 1]], z[tri[:, 2]]
+    ny = (zb - za) * (xc - xa) - (xb - xa) * (zc - za)          # (T, C) view-axis normal
+    nf = part.inc @ (ny < 0).astype(float)                      # (E, C) front faces per edge
+    nb = part.inc @ (ny > 0).astype(float)
     contour = ((nf > 0) & (nb > 0)) | part.boundary[:, None]   # (E, C)
     ce, cc = np.nonzero(contour)                                # (K,) edge, candidate
-    e0, e1 = part.edges[ce, 0], part.edges[ce, 1]
-    ya, yb = Y[cc, e0], Y[cc, e1]                               # (K, 3)
-    ea = np.column_stack([ya[:, 0], -ya[:, 2]]) / scale
-    eb = np.column_stack([yb[:, 0], -yb[:, 2]]) / scale
-    ln = np.linalg.norm(eb - ea, axis=1)
-    mid = (ea + eb) / 2
+    fa = cc * n + part.edges[ce, 0]                             # flat (candidate, vertex) of
+    fb = cc * n + part.edges[ce, 1]                             # each contour edge's ends
+    u, v = (Y[..., 0] / scale).ravel(), (-Y[..., 2] / scale).ravel()   # drawing frame
+    ua, va, ub, vb = u[fa], v[fa], u[fb], v[fb]
+    du, dv = ub - ua, vb - va
+    ln = np.sqrt(du * du + dv * dv)
+    mid = np.column_stack([(ua + ub) / 2, (va + vb) / 2])
     d = np.minimum(field(mid), tau) / tau
     wgt = ln * (part.edge_scale / tau)
     drawn = np.ones(len(ce), dtype=bool)
     if occlusion is not None:
         occ, tol = occlusion
-        drawn = occ.visible(mid, (ya[:, 1] + yb[:, 1]) / 2, tol)
+        y = Y[..., 1].ravel()
+        drawn = occ.visible(mid, (y[fa] + y[fb]) / 2, tol)
         wgt = wgt * drawn
     tot = np.bincount(cc, wgt, C)
     if coverage is None:

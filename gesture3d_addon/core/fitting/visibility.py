@@ -27,35 +27,38 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
     """
     h, w = shape
     zb = np.full(h * w, np.inf)
-    q = (np.asarray(p2, float) - lo) / pixel - 0.5          # pixel centres at integers
-    tp = q[triangles]                                        # (T, 3, 2)
-    td = np.asarray(depth, float)[triangles]                 # (T, 3)
-    a, b, c = tp[:, 0], tp[:, 1], tp[:, 2]
-    e1, e2 = b - a, c - a
-    den = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    first = np.ceil(np.minimum(np.minimum(a, b), c) - 1e-9).astype(np.int64)   # (T, 2) box's first centre
-    last = np.floor(np.maximum(np.maximum(a, b), c) + 1e-9).astype(np.int64)
-    first = np.maximum(first, 0)
-    last = np.minimum(last, [w - 1, h - 1])
-    size = last - first + 1
-    ok = (size[:, 0] > 0) & (size[:, 1] > 0) & (np.abs(den) > 1e-12)
+    # column by column (1-D arrays: the same arithmetic as on (T, 3, 2) blocks, ~40% faster)
+    p2 = np.asarray(p2, float)
+    qx = (p2[:, 0] - lo[0]) / pixel - 0.5                  # pixel centres at integers
+    qy = (p2[:, 1] - lo[1]) / pixel - 0.5
+    vertex_depth = np.asarray(depth, float)
+    i0, i1, i2 = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    ax, ay, bx_, by_, cx, cy = qx[i0], qy[i0], qx[i1], qy[i1], qx[i2], qy[i2]
+    e1x, e1y, e2x, e2y = bx_ - ax, by_ - ay, cx - ax, cy - ay
+    den = e1x * e2y - e1y * e2x
+    # each triangle's box of pixel centres: first (fx, fy), size (sx, sy)
+    fx = np.maximum(np.ceil(np.minimum(np.minimum(ax, bx_), cx) - 1e-9).astype(np.int64), 0)
+    fy = np.maximum(np.ceil(np.minimum(np.minimum(ay, by_), cy) - 1e-9).astype(np.int64), 0)
+    sx = np.minimum(np.floor(np.maximum(np.maximum(ax, bx_), cx) + 1e-9).astype(np.int64), w - 1) - fx + 1
+    sy = np.minimum(np.floor(np.maximum(np.maximum(ay, by_), cy) + 1e-9).astype(np.int64), h - 1) - fy + 1
+    ok = (sx > 0) & (sy > 0) & (np.abs(den) > 1e-12)
     if not ok.any():
         return zb.reshape(h, w)
     tri = np.flatnonzero(ok)
     # barycentric coordinates β, γ and the depth as affine functions of the pixel centre
     # (x, y), relative to the box's first centre: f = f0 + fx·dx + fy·dy
     inv = 1.0 / den[tri]
-    e1, e2 = e1[tri], e2[tri]
-    r0 = first[tri] - a[tri]                                 # (n, 2)
-    bx, by = e2[:, 1] * inv, -e2[:, 0] * inv                 # β = (r × e2) / den
-    gx, gy = -e1[:, 1] * inv, e1[:, 0] * inv                 # γ = (e1 × r) / den
-    b0 = bx * r0[:, 0] + by * r0[:, 1]
-    g0 = gx * r0[:, 0] + gy * r0[:, 1]
-    z = td[tri]
-    dzb, dzg = z[:, 1] - z[:, 0], z[:, 2] - z[:, 0]
+    e1x, e1y, e2x, e2y = e1x[tri], e1y[tri], e2x[tri], e2y[tri]
+    fx, fy, sx, sy = fx[tri], fy[tri], sx[tri], sy[tri]
+    r0x, r0y = fx - ax[tri], fy - ay[tri]
+    bx, by = e2y * inv, -e2x * inv                           # β = (r × e2) / den
+    gx, gy = -e1y * inv, e1x * inv                           # γ = (e1 × r) / den
+    b0 = bx * r0x + by * r0y
+    g0 = gx * r0x + gy * r0y
+    z0 = vertex_depth[i0[tri]]
+    dzb, dzg = vertex_depth[i1[tri]] - z0, vertex_depth[i2[tri]] - z0
     # every (triangle, pixel centre of its box) pair: k the triangle, (dx, dy) the centre
-    sx = size[tri, 0]
-    count = sx * size[tri, 1]
+    count = sx * sy
     k = np.repeat(np.arange(len(tri)), count)
     local = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
     dy, dx = np.divmod(local, sx[k])
@@ -66,8 +69,8 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
     if len(sel) == 0:
         return zb.reshape(h, w)
     k = k[sel]
-    dep = z[k, 0] + beta[sel] * dzb[k] + gamma[sel] * dzg[k]
-    corner = first[tri, 1] * w + first[tri, 0]               # (n,) the box's first pixel
+    dep = z0[k] + beta[sel] * dzb[k] + gamma[sel] * dzg[k]
+    corner = fy * w + fx                                     # (n,) the box's first pixel
     np.minimum.at(zb, corner[k] + dy[sel] * w + dx[sel], dep)
     return zb.reshape(h, w)
 
