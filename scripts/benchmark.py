@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Run the Gesture3D solver over the ground-truth benchmark and write BENCHMARKS.md.
 
-    python scripts/benchmark.py [--methods bind,gesture3d,gesture3d_fit] [--cases GLOB] [--jobs 2]
+    python scripts/benchmark.py [--methods bind,gesture3d,gesture3d_fit] [--cases GLOB] [--jobs 1]
 
 Each case (benchmarks/cases/NAME.svg + NAME.json, CONVENTIONS §4) is posed through the
 Python entry users call::
@@ -136,9 +136,10 @@ def run_tasks(tasks, jobs, timeout, log):
             with open(tp, "w") as f:
                 json.dump(t, f)
             lf = open(tmp / f"log{k}.txt", "w")
-            # with several workers each solve gets one core, whatever the caller's
-            # GESTURE3D_FIT_THREADS (the same results on any number of threads)
-            env = dict(os.environ, GESTURE3D_FIT_THREADS="1") if jobs > 1 else None
+            # one worker at a time: each solve has the machine's cores (the fit's lists of
+            # starts on forked processes); with several, each solve gets one core,
+            # whatever the caller's GESTURE3D_FIT_WORKERS (the same results on any number)
+            env = dict(os.environ, GESTURE3D_FIT_WORKERS="1") if jobs > 1 else None
             p = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--worker",
                                   str(tp), str(op)], stdout=lf, stderr=subprocess.STDOUT,
                                  cwd=str(ROOT), env=env)
@@ -397,10 +398,12 @@ solving, writing the pose); peak MB: the peak resident memory of the worker proc
 (Blender included; it is {base_mb} MB after the character is loaded). The whole command
 (`scripts/gesture3d.py pose`, Blender start-up included) is timed on one case per character. A case whose solve
 raised counts as PCK 0 and unsuccessful, and is left out of the angle, depth and time
-columns (see `errors`). Each solve runs on one core: the fit holds Python's GIL for most
-of its time, so running its two lists of starts on two threads
-(`GESTURE3D_FIT_THREADS=2`) was no faster; a single solve on an idle machine takes about
-the solve time here.
+columns (see `errors`). With `--jobs 1` (the default) one drawing is solved at a time and
+each solve has the machine's cores: the fit runs its second list of starts (the restart)
+on a forked process while the first runs (Linux; `GESTURE3D_FIT_WORKERS`, the same
+results on any number), so the solve time is a single drawing's on this machine. With
+more jobs each solve gets one core. Peak MB is the worker's own (a forked fit process
+shares its pages and is not counted).
 
 Note on glTF bones: Blender's glTF importer guesses bone tails (CesiumMan's and the Fox's
 point sideways or up rather than at the child joint), so the angle error of those bones
@@ -499,7 +502,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--methods", default="bind,gesture3d,gesture3d_fit")
     ap.add_argument("--cases", default="*", help="glob on case names, e.g. 'fox_*'")
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="workers at once (1: each solve has all cores)")
     ap.add_argument("--cases-dir", default=str(CASES_DIR))
     ap.add_argument("--out", default=str(ROOT / "BENCHMARKS.md"))
     ap.add_argument("--results", default=str(ROOT / "benchmarks" / "results.json"))

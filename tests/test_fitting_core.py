@@ -635,8 +635,9 @@ def test_bind_start_centres_the_skins_outline_not_the_joints():
 
 def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     """``restarts``: each list of starts is fitted on its own and the lowest final energy
-    wins; the first list wins a tie; two threads give the same result as one; the restarts
-    run only when the first list's energy is not below ``restart_energy``."""
+    wins; the first list wins a tie; the restart on a forked process (``workers=2``) gives
+    the same result as one after the other; the restarts run only when the first list's
+    energy is not below ``restart_energy``."""
     sk, g = knight_skeleton
     scale = 0.005
     bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
@@ -652,16 +653,17 @@ def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     near = fit_pose_to_drawing(sk, g, drawing, scale, [(bind, np.zeros(3))], options=opts)
     assert near.energy < far.energy
     both = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))], options=opts,
-                               restarts=[[(bind, np.zeros(3))]], threads=2)
-    one_thread = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))], options=opts,
-                                     restarts=[[(bind, np.zeros(3))]], threads=1)
-    assert np.array_equal(both.deltas, one_thread.deltas)
-    assert both.group_energies == one_thread.group_energies
+                               restarts=[[(bind, np.zeros(3))]], workers=2)
+    in_turn = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))], options=opts,
+                                 restarts=[[(bind, np.zeros(3))]], workers=1)
+    assert np.array_equal(both.deltas, in_turn.deltas)
+    assert both.group_energies == in_turn.group_energies
+    assert both.per_start == in_turn.per_start
     assert both.group == 1
     assert both.group_energies == [far.energy, near.energy]
     assert both.energy == near.energy and np.array_equal(both.deltas, near.deltas)
     # one after the other: the two lists' summed times fit inside the call's wall time
-    assert 0 < one_thread.timings["total"] <= one_thread.timings["wall"]
+    assert 0 < in_turn.timings["total"] <= in_turn.timings["wall"]
     tie = fit_pose_to_drawing(sk, g, drawing, scale, [(bind, np.zeros(3))], options=opts,
                               restarts=[[(bind, np.zeros(3))]])
     assert tie.group == 0 and tie.energy == near.energy

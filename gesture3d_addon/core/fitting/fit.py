@@ -41,6 +41,7 @@ from .hinges import (folded_hinges, hinge_flips, hinge_pairs, hinge_violation, s
                      stub_slots)
 from .undrawn import restore_undrawn_limbs
 from .visibility import OcclusionMap
+from .workers import default_workers, map_with_workers
 
 
 @dataclass
@@ -579,30 +580,25 @@ class _Run:
                 self.done = True
 
 
-def _fit_threads_default() -> int:
-    """``GESTURE3D_FIT_THREADS`` if set, else 1."""
-    env = os.environ.get("GESTURE3D_FIT_THREADS", "").strip()
-    if env.isdigit() and int(env) > 0:
-        return int(env)
-    return 1
-
-
-#: Threads the restarts of :func:`fit_pose_to_drawing` run on at once. One: the fit
-#: holds the GIL for most of its time (many small numpy operations), so two threads on an
-#: idle 2-core machine were no faster (five clean drawings: 51.96 s against 50.84 s one
-#: after the other, the same results); set ``GESTURE3D_FIT_THREADS`` to try more.
-FIT_THREADS = _fit_threads_default()
+#: Processes the lists of starts of :func:`fit_pose_to_drawing` run on at once (the first
+#: list here, the restarts on forked children, :mod:`.workers`): ``GESTURE3D_FIT_WORKERS``
+#: if set, else the available cores up to 2 on Linux, 1 elsewhere. The results are the
+#: same on any number. Threads were tried first and were no faster (the fit holds the GIL:
+#: five clean drawings 51.96 s on two threads, 50.84 s on one).
+FIT_WORKERS = default_workers()
 
 
 def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, options=None,
-                        restarts=(), threads=None) -> FitResult:
+                        restarts=(), workers=None) -> FitResult:
     """The fit of :func:`_fit` from ``initial_poses`` and then, when its energy is not
     below ``FitOptions.restart_energy``, each on its own, from every list of starts in
     ``restarts`` (its own limb search, coarse runs, continuation and basin hops); the
     lowest final energy wins (the first on a tie). ``FitResult.group`` says which list
     (0: ``initial_poses``), ``group_energies`` the final energy of each one that ran;
-    ``timings`` add up over the lists (``wall``: the whole call). The restarts run on
-    ``threads`` threads at once (None: :data:`FIT_THREADS`; 1: one after the other).
+    ``timings`` add up over the lists (``wall``: the whole call). With ``workers`` > 1
+    (None: :data:`FIT_WORKERS`) and ``restart_energy`` ≤ 0, the restarts run on forked
+    child processes while this one fits ``initial_poses`` (the same results; 1: one after
+    the other here).
     Last, on the winning fit only, limbs that explain no strokes go back to their bind
     bend (:func:`~.undrawn.restore_undrawn_limbs`, ``FitOptions.undrawn_*``;
     ``FitResult.undrawn``).
@@ -622,18 +618,21 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
     from .threads import single_blas_thread
     opts = _options(options)
     t0 = time.perf_counter()
+    n_workers = FIT_WORKERS if workers is None else int(workers)
     with single_blas_thread():
-        results = [_fit(skeleton, graph, drawing, scale, initial_poses, opts)]
-        groups = list(restarts) if not results[0].energy < opts.restart_energy else []
-        n_threads = max(1, min(FIT_THREADS if threads is None else int(threads), len(groups)))
-        if n_threads > 1:
-            # the lists are independent: the same results as one after the other
-            from concurrent.futures import ThreadPoolExecutor
-            with ThreadPoolExecutor(n_threads) as pool:
-                results += list(pool.map(
-                    lambda g: _fit(skeleton, graph, drawing, scale, g, opts), groups))
+        skin_model_for(skeleton)    # built once, before any fork: the children inherit it
+
+        def fit_list(starts):
+            return _fit(skeleton, graph, drawing, scale, starts, opts)
+        if restarts and n_workers > 1 and not opts.restart_energy > 0:
+            # the restarts do not wait for the first list's energy: all lists at once
+            first, rest = map_with_workers(fit_list, restarts, n_workers,
+                                           main=lambda: fit_list(initial_poses))
+            results = [first] + rest
         else:
-            results += [_fit(skeleton, graph, drawing, scale, g, opts) for g in groups]
+            results = [fit_list(initial_poses)]
+            if not results[0].energy < opts.restart_energy:
+                results += [fit_list(g) for g in restarts]
     energies = [r.energy for r in results]
     k = int(np.argmin(energies))
     best = results[k]
