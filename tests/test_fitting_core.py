@@ -674,3 +674,42 @@ def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
                                 restarts=[[(bind, np.zeros(3))]])
         assert len(r.group_energies) == runs and r.group == runs - 1
         assert r.energy == (far.energy if runs == 1 else near.energy)
+
+
+def test_fit_ahead_gives_the_results_of_the_plain_call(knight_skeleton):
+    """``FitAhead``: the bind starts' limb search and the restart done ahead (on a forked
+    child where there is fork) give the plain call's fit bit for bit; an ahead started
+    for another drawing or other options is refused."""
+    from gesture3d_addon.core.fitting import FitAhead
+    from gesture3d_addon.core.fitting.fit import _Problem
+    sk, g = knight_skeleton
+    scale = 0.005
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    truth = _random_pose(sk, np.random.default_rng(5), 0.15)
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    opts = {"search_dirs": (8, 4), "search_rolls_deg": (0,), "coarse_iterations": 3,
+            "iterations": 6, "keep_starts": 1, "hop_rounds": 1, "hop_pair_search": 0,
+            "undrawn_support": -1}
+    turned = propagate_deltas_of(sk, axis_angle_to_matrix(np.array([0.0, 0.0, 0.4])))
+    starts = [(truth, np.zeros(3)), (bind, np.zeros(3))]
+    restarts = [[(turned, np.zeros(3))]]
+    plain = fit_pose_to_drawing(sk, g, drawing, scale, starts, options=opts, restarts=restarts,
+                                workers=1)
+    with FitAhead(sk, g, drawing, scale, restarts, search_first=starts[1:], options=opts,
+                  workers=2) as ahead:
+        keys = [_Problem.pose_key(d, t) for d, t in starts]
+        assert ahead.searched(keys[0]) is None and len(ahead.searched(keys[1])) == 2
+        early = fit_pose_to_drawing(sk, g, drawing, scale, starts, options=opts,
+                                    restarts=restarts, ahead=ahead)
+    assert np.array_equal(early.deltas, plain.deltas)
+    assert early.group_energies == plain.group_energies and early.per_start == plain.per_start
+    with FitAhead(sk, g, drawing, scale, restarts, options=opts, workers=1) as ahead:
+        with pytest.raises(ValueError, match="another"):
+            fit_pose_to_drawing(sk, g, drawing, scale, starts, options={**opts, "iterations": 7},
+                                restarts=restarts, ahead=ahead)
+
+
+def propagate_deltas_of(sk, rotation):
+    """Every bone's delta ``rotation (3, 3)``, propagated down the skeleton."""
+    from gesture3d_addon.core.kinematics import propagate_deltas
+    return propagate_deltas(sk, np.tile(rotation, (sk.n_bones, 1, 1)))

@@ -1,39 +1,44 @@
-"""Forked workers for independent fits (core/fitting/workers.py): the results of the plain
-loop, in order, whatever happens to a child."""
+"""Forked workers for independent fits (core/fitting/workers.py): the values of making the
+calls here, whatever happens to the child."""
 import os
+import time
 
 import pytest
 
 from gesture3d_addon.core.fitting import workers
-from gesture3d_addon.core.fitting.workers import map_with_workers
+from gesture3d_addon.core.fitting.workers import ForkedCalls
 
 PARENT = os.getpid()
-FORKS = workers.fork_available()     # Linux; elsewhere everything runs here (same results)
+FORKS = workers.fork_available()     # Linux; elsewhere every call is made here (same values)
 
 
 def _square_and_pid(x):
     return x * x, os.getpid()
 
 
-def test_items_run_on_children_and_come_back_in_order():
-    first, results = map_with_workers(_square_and_pid, range(5), 3, main=lambda: "main")
-    assert first == "main"
-    assert [r for r, _ in results] == [0, 1, 4, 9, 16]
-    pids = [p for _, p in results]
-    if FORKS:
-        # item i on child i mod 2: two children, neither of them this process
-        assert pids[0] == pids[2] == pids[4] and pids[1] == pids[3]
-        assert pids[0] != pids[1] and PARENT not in pids
-    else:
-        assert set(pids) == {PARENT}
+def test_calls_run_on_a_child_and_their_values_come_back():
+    with ForkedCalls([lambda x=x: _square_and_pid(x) for x in range(4)]) as calls:
+        assert calls.forked == FORKS
+        values = [calls.result(i) for i in (2, 0, 3, 1)]          # any order of asking
+        assert [v for v, _ in values] == [4, 0, 9, 1]
+        pids = {p for _, p in values}
+        if FORKS:
+            assert len(pids) == 1 and PARENT not in pids           # one child made them all
+        else:
+            assert pids == {PARENT}
+        assert calls.result(2) == values[0]                       # kept, not made again
+    assert not calls.forked
 
 
-def test_one_worker_or_no_fork_runs_everything_here(monkeypatch):
-    first, results = map_with_workers(_square_and_pid, [2, 3], 1, main=lambda: 7)
-    assert first == 7 and results == [(4, os.getpid()), (9, os.getpid())]
+def test_without_fork_the_calls_are_made_here_when_asked(monkeypatch):
+    made = []
+    calls = ForkedCalls([lambda: made.append("a") or "a", lambda: made.append("b") or "b"],
+                        fork=False)
+    assert not calls.forked and made == []
+    assert calls.result(1) == "b" and made == ["b"]
     monkeypatch.setattr(workers, "fork_available", lambda: False)
-    _, results = map_with_workers(_square_and_pid, [2, 3], 4)
-    assert results == [(4, os.getpid()), (9, os.getpid())]
+    with ForkedCalls([lambda: _square_and_pid(3)]) as calls:
+        assert not calls.forked and calls.result(0) == (9, PARENT)
 
 
 def _dies_in_a_child(x):
@@ -44,9 +49,20 @@ def _dies_in_a_child(x):
 
 def _hangs_in_a_child(x):
     if os.getpid() != PARENT:
-        import time
         time.sleep(60)
     return x + 1
+
+
+def test_a_crashed_or_hung_child_is_replaced_by_making_its_calls_here(monkeypatch):
+    with ForkedCalls([lambda: 1, lambda: _dies_in_a_child(2)]) as calls:
+        assert calls.result(1) == 3 and calls.result(0) == 1
+        assert not calls.forked
+    monkeypatch.setattr(workers, "MIN_WAIT_S", 0.5)
+    monkeypatch.setattr(workers, "WAIT_FACTOR", 1.0)
+    t0 = time.perf_counter()
+    with ForkedCalls([lambda: _hangs_in_a_child(5)]) as calls:
+        assert calls.result(0) == 6
+    assert time.perf_counter() - t0 < 10
 
 
 def _fails_on_two(x):
@@ -55,28 +71,19 @@ def _fails_on_two(x):
     return x
 
 
-def test_a_crashed_or_hung_child_is_replaced_by_running_its_items_here(monkeypatch):
-    _, results = map_with_workers(_dies_in_a_child, [1, 2, 3], 2)
-    assert results == [2, 3, 4]
-    monkeypatch.setattr(workers, "MIN_WAIT_S", 0.5)
-    monkeypatch.setattr(workers, "WAIT_FACTOR", 1.0)
-    _, results = map_with_workers(_hangs_in_a_child, [5], 2)
-    assert results == [6]
-
-
 def test_an_exception_in_a_child_is_raised_here_as_without_workers():
-    with pytest.raises(ValueError, match="no strokes for item 2"):
-        map_with_workers(_fails_on_two, [1, 2, 3], 3)
-    # the main call's exception wins and the children are stopped
-    with pytest.raises(RuntimeError):
-        map_with_workers(_hangs_in_a_child, [1], 2, main=lambda: (_ for _ in ()).throw(RuntimeError("x")))
+    with ForkedCalls([lambda x=x: _fails_on_two(x) for x in (1, 2, 3)]) as calls:
+        assert calls.result(0) == 1
+        with pytest.raises(ValueError, match="no strokes for item 2"):
+            calls.result(1)
+        assert calls.result(2) == 3                               # made here after the failure
 
 
 def test_default_workers_follow_the_environment(monkeypatch):
     monkeypatch.setenv("GESTURE3D_FIT_WORKERS", "3")
     assert workers.default_workers() == 3
     monkeypatch.setenv("GESTURE3D_FIT_WORKERS", "")
-    expected = min(2, workers.available_cores()) if workers.fork_available() else 1
+    expected = min(2, workers.available_cores()) if FORKS else 1
     assert workers.default_workers() == expected
     monkeypatch.setattr(workers, "fork_available", lambda: False)
     assert workers.default_workers() == 1

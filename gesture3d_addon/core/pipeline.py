@@ -14,6 +14,7 @@ into the result JSON (CONVENTIONS §3) by :mod:`.result_json`.
 """
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 
@@ -39,6 +40,10 @@ FIT_BIND_YAWS_DEG = (-40.0, 0.0, 40.0)
 #: from the bind poses centred by their skin's box (when the first run ends at or above
 #: ``FitOptions.restart_energy``, by default always); the lower energy wins. False: one run.
 FIT_SKIN_CENTRED_RESTART = True
+#: The last this many of the bind starts are searched by the fit's child process while the
+#: matcher runs here (the others, after the matcher, here: the two processes then finish
+#: at about the same time on 2 cores).
+FIT_BIND_SEARCHED_AHEAD = 2
 #: Matcher alternatives lifted to 3D to start the mesh fit (0: the best embedding only; on
 #: the benchmark more bind yaws and basin hops paid better than the alternatives).
 FIT_ALTERNATIVES = 0
@@ -219,51 +224,62 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
     from .depth import solve_depth
     from .matching import match_joints
     fit = method == "gesture3d_fit"
-    n_lift = max(n_alternatives, FIT_ALTERNATIVES if fit else 0, 0)
-    match = match_joints(graph, drawing, s, max_alternatives=n_lift)
-    t2 = time.perf_counter()
+    ahead = None
+    if fit and len(skeleton.triangles):
+        from .fitting import FitAhead, bind_starts
+        fit_bind = bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG)
+        fit_restarts = [bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG,
+                                    centre="skin")] if FIT_SKIN_CENTRED_RESTART else []
+        # the fit's work that needs no matcher (the bind poses' limb search, the restart)
+        # starts now on the other core (fitting.workers), the same results as after it
+        ahead = FitAhead(skeleton, graph, drawing, s, fit_restarts,
+                         search_first=fit_bind[len(fit_bind) - FIT_BIND_SEARCHED_AHEAD:])
+        t1 = time.perf_counter()     # (its set-up counts as preparation)
+    with ahead if ahead is not None else contextlib.nullcontext():
+        n_lift = max(n_alternatives, FIT_ALTERNATIVES if fit else 0, 0)
+        match = match_joints(graph, drawing, s, max_alternatives=n_lift)
+        t2 = time.perf_counter()
 
-    def lift(joints_2d):
-        return solve_depth(skeleton, graph, joints_2d, s, bone_segments=match.bone_segments,
-                           samples=match.samples, limits=limits)
+        def lift(joints_2d):
+            return solve_depth(skeleton, graph, joints_2d, s, bone_segments=match.bone_segments,
+                               samples=match.samples, limits=limits)
 
-    depth = lift(match.joints_2d)
-    alt_depths = [lift(a) for a in match.alternatives[:n_lift]]
-    t3 = time.perf_counter()
-    energy = {"match": float(match.energy), "coverage": float(match.coverage),
-              "feasible_2d": bool(match.feasible)}
-    energy.update({f"match_{k}": float(v) for k, v in match.energy_terms.items()
-                   if isinstance(v, (int, float, np.floating, bool))})
-    energy.update({f"depth_{k}": float(v) for k, v in depth.energy.items()
-                   if isinstance(v, (int, float, np.floating))})
-    timings = {"total": t3 - t0, "prepare": t1 - t0, "match_2d": t2 - t1, "depth_3d": t3 - t2}
-    deltas, root_t, joints_2d = depth.deltas, depth.root_translation, match.joints_2d
-    undrawn_bones = []
-    if fit and not len(skeleton.triangles):
-        energy["fit_skipped"] = "no mesh triangles"  # e.g. a point-cloud skin: nothing to fit
-    elif fit:
-        from .depth.limits import project_pose
-        from .fitting import bind_starts, fit_pose_to_drawing
-        starts = [(depth.deltas, depth.root_translation)]
-        starts += [(d.deltas, d.root_translation) for d in alt_depths[:FIT_ALTERNATIVES]]
-        starts += bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG)
-        restarts = [bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG,
-                                centre="skin")] if FIT_SKIN_CENTRED_RESTART else []
-        fitted = fit_pose_to_drawing(skeleton, graph, drawing, s, starts, restarts=restarts)
-        deltas = project_pose(skeleton, fitted.deltas, limits)   # the rig's locks and limits
-        root_t = fitted.root_translation
-        joints_2d = project_to_drawing(joint_positions(skeleton, graph, deltas, root_t), s, (0.0, 0.0))
-        energy["fit"] = float(fitted.energy)
-        energy["fit_start"] = float(getattr(fitted, "best_start", -1))
-        energy["fit_group"] = float(fitted.group)
-        energy["fit_undrawn_parts"] = float(len(fitted.undrawn))
-        undrawn_bones = [skeleton.bone_names[b] for b in fitted.undrawn]
-        t4 = time.perf_counter()
-        timings["fit_mesh"] = t4 - t3
-        timings["total"] = t4 - t0
-    result = finish(deltas, root_t, joints_2d, energy, timings, depth.status, match)
-    result.undrawn_bones = undrawn_bones
-    for alt_2d, d in list(zip(match.alternatives, alt_depths))[: max(n_alternatives, 0)]:
-        result.alternatives.append(finish(d.deltas, d.root_translation, alt_2d, dict(energy),
-                                          dict(timings), d.status, match))
-    return result
+        depth = lift(match.joints_2d)
+        alt_depths = [lift(a) for a in match.alternatives[:n_lift]]
+        t3 = time.perf_counter()
+        energy = {"match": float(match.energy), "coverage": float(match.coverage),
+                  "feasible_2d": bool(match.feasible)}
+        energy.update({f"match_{k}": float(v) for k, v in match.energy_terms.items()
+                       if isinstance(v, (int, float, np.floating, bool))})
+        energy.update({f"depth_{k}": float(v) for k, v in depth.energy.items()
+                       if isinstance(v, (int, float, np.floating))})
+        timings = {"total": t3 - t0, "prepare": t1 - t0, "match_2d": t2 - t1, "depth_3d": t3 - t2}
+        deltas, root_t, joints_2d = depth.deltas, depth.root_translation, match.joints_2d
+        undrawn_bones = []
+        if fit and not len(skeleton.triangles):
+            energy["fit_skipped"] = "no mesh triangles"  # e.g. a point-cloud skin: nothing to fit
+        elif fit:
+            from .depth.limits import project_pose
+            from .fitting import fit_pose_to_drawing
+            starts = [(depth.deltas, depth.root_translation)]
+            starts += [(d.deltas, d.root_translation) for d in alt_depths[:FIT_ALTERNATIVES]]
+            starts += fit_bind
+            fitted = fit_pose_to_drawing(skeleton, graph, drawing, s, starts,
+                                         restarts=fit_restarts, ahead=ahead)
+            deltas = project_pose(skeleton, fitted.deltas, limits)   # the rig's locks and limits
+            root_t = fitted.root_translation
+            joints_2d = project_to_drawing(joint_positions(skeleton, graph, deltas, root_t), s, (0.0, 0.0))
+            energy["fit"] = float(fitted.energy)
+            energy["fit_start"] = float(getattr(fitted, "best_start", -1))
+            energy["fit_group"] = float(fitted.group)
+            energy["fit_undrawn_parts"] = float(len(fitted.undrawn))
+            undrawn_bones = [skeleton.bone_names[b] for b in fitted.undrawn]
+            t4 = time.perf_counter()
+            timings["fit_mesh"] = t4 - t3
+            timings["total"] = t4 - t0
+        result = finish(deltas, root_t, joints_2d, energy, timings, depth.status, match)
+        result.undrawn_bones = undrawn_bones
+        for alt_2d, d in list(zip(match.alternatives, alt_depths))[: max(n_alternatives, 0)]:
+            result.alternatives.append(finish(d.deltas, d.root_translation, alt_2d, dict(energy),
+                                              dict(timings), d.status, match))
+        return result

@@ -41,7 +41,7 @@ from .hinges import (folded_hinges, hinge_flips, hinge_pairs, hinge_violation, s
                      stub_slots)
 from .undrawn import restore_undrawn_limbs
 from .visibility import OcclusionMap
-from .workers import default_workers, map_with_workers
+from .workers import ForkedCalls, default_workers
 
 
 @dataclass
@@ -588,17 +588,87 @@ class _Run:
 FIT_WORKERS = default_workers()
 
 
+class FitAhead:
+    """The work of a :func:`fit_pose_to_drawing` call that needs no matcher, started on a
+    forked child (:mod:`.workers`) before the call: the limb search of ``search_first``
+    (starts the call will be given, such as the bind poses) and then the fit from each
+    list of ``restarts`` (unless ``restart_energy`` > 0 makes them wait for the first
+    list's energy). Pass it as ``fit_pose_to_drawing(..., ahead=...)`` with the same
+    skeleton, drawing, scale, restarts and options; the results are those of the call
+    without it. With ``workers`` ≤ 1 (None: :data:`FIT_WORKERS`) or no fork, the work is
+    done here when the call asks for it. Close it (or use ``with``) when done: a child
+    still running is stopped."""
+
+    def __init__(self, skeleton, graph, drawing, scale, restarts=(), search_first=(),
+                 options=None, workers=None):
+        from .threads import single_blas_thread
+        opts = _options(options)
+        n_workers = FIT_WORKERS if workers is None else int(workers)
+        self._for = (skeleton, drawing, float(scale), opts)
+        self.restarts = [[(np.asarray(d, float), np.asarray(t, float)) for d, t in g]
+                         for g in restarts]
+        self.n_restart_fits = len(self.restarts) if not opts.restart_energy > 0 else 0
+        first = [(np.asarray(d, float), np.asarray(t, float)) for d, t in search_first]
+        self._first_keys = {_Problem.pose_key(d, t) for d, t in first}
+        skin_model_for(skeleton)    # built before the fork: the child inherits it
+
+        def searches():
+            with single_blas_thread():
+                return search_starts(skeleton, drawing, scale, first, opts)
+
+        def restart_fit(starts):
+            with single_blas_thread():
+                return _fit(skeleton, graph, drawing, scale, starts, opts)
+        calls = [searches] + [(lambda g=g: restart_fit(g))
+                              for g in self.restarts[:self.n_restart_fits]]
+        self._calls = ForkedCalls(calls, fork=n_workers > 1 and (len(calls) > 1 or len(first) > 0))
+
+    def check(self, skeleton, drawing, scale, restarts, opts):
+        """Raise ValueError unless this was started for these arguments."""
+        sk, dr, sc, o = self._for
+        same = (sk is skeleton and dr is drawing and sc == float(scale) and o == opts
+                and len(restarts) == len(self.restarts)
+                and all(len(g) == len(h) and all(_Problem.pose_key(*a) == _Problem.pose_key(*b)
+                                                  for a, b in zip(g, h))
+                        for g, h in zip(restarts, self.restarts)))
+        if not same:
+            raise ValueError("FitAhead was started for another skeleton, drawing, scale, "
+                             "restarts or options")
+
+    def searched(self, key):
+        """The searched start of ``search_first`` whose :meth:`_Problem.pose_key` is
+        ``key`` (waiting for the child), or None for another start."""
+        if key not in self._first_keys:
+            return None
+        return self._calls.result(0).get(key)
+
+    def restart_fit(self, i: int) -> FitResult:
+        """The fit from ``restarts[i]`` (i < ``n_restart_fits``)."""
+        return self._calls.result(1 + i)
+
+    def close(self):
+        self._calls.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
 def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, options=None,
-                        restarts=(), workers=None) -> FitResult:
+                        restarts=(), workers=None, ahead=None) -> FitResult:
     """The fit of :func:`_fit` from ``initial_poses`` and then, when its energy is not
     below ``FitOptions.restart_energy``, each on its own, from every list of starts in
     ``restarts`` (its own limb search, coarse runs, continuation and basin hops); the
     lowest final energy wins (the first on a tie). ``FitResult.group`` says which list
     (0: ``initial_poses``), ``group_energies`` the final energy of each one that ran;
     ``timings`` add up over the lists (``wall``: the whole call). With ``workers`` > 1
-    (None: :data:`FIT_WORKERS`) and ``restart_energy`` ≤ 0, the restarts run on forked
-    child processes while this one fits ``initial_poses`` (the same results; 1: one after
-    the other here).
+    (None: :data:`FIT_WORKERS`) and ``restart_energy`` ≤ 0, the restarts run on a forked
+    child process while this one fits ``initial_poses`` (the same results; 1: one after
+    the other here). ``ahead``: a :class:`FitAhead` started earlier for this call (its
+    child may have searched some of ``initial_poses`` and fitted the restarts already).
     Last, on the winning fit only, limbs that explain no strokes go back to their bind
     bend (:func:`~.undrawn.restore_undrawn_limbs`, ``FitOptions.undrawn_*``;
     ``FitResult.undrawn``).
@@ -618,21 +688,23 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
     from .threads import single_blas_thread
     opts = _options(options)
     t0 = time.perf_counter()
-    n_workers = FIT_WORKERS if workers is None else int(workers)
-    with single_blas_thread():
-        skin_model_for(skeleton)    # built once, before any fork: the children inherit it
-
-        def fit_list(starts):
-            return _fit(skeleton, graph, drawing, scale, starts, opts)
-        if restarts and n_workers > 1 and not opts.restart_energy > 0:
-            # the restarts do not wait for the first list's energy: all lists at once
-            first, rest = map_with_workers(fit_list, restarts, n_workers,
-                                           main=lambda: fit_list(initial_poses))
-            results = [first] + rest
-        else:
-            results = [fit_list(initial_poses)]
-            if not results[0].energy < opts.restart_energy:
-                results += [fit_list(g) for g in restarts]
+    own = ahead is None
+    if own:
+        ahead = FitAhead(skeleton, graph, drawing, scale, restarts, options=opts, workers=workers)
+    else:
+        ahead.check(skeleton, drawing, scale, restarts, opts)
+    try:
+        with single_blas_thread():
+            results = [_fit(skeleton, graph, drawing, scale, initial_poses, opts,
+                            searched=ahead.searched)]
+            if ahead.n_restart_fits:
+                # the restarts did not wait for the first list's energy
+                results += [ahead.restart_fit(i) for i in range(ahead.n_restart_fits)]
+            elif not results[0].energy < opts.restart_energy:
+                results += [_fit(skeleton, graph, drawing, scale, g, opts) for g in restarts]
+    finally:
+        if own:
+            ahead.close()
     energies = [r.energy for r in results]
     k = int(np.argmin(energies))
     best = results[k]
@@ -669,7 +741,49 @@ def _options(options) -> FitOptions:
     return options
 
 
-def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
+def _start_search(problem: _Problem, drawing, opts: FitOptions):
+    """``(field, energy, search)`` of the limb search that moves the starts and the basin
+    hops: the drawing's distance field, the energy check (None without ``search_verify``)
+    and ``search(d, t, verified=True, rolls_deg=...) -> (d, t)``; all None without a
+    search."""
+    if opts.search == "none":
+        return None, None, None
+    from .search import DistanceField, search_limbs
+    field = DistanceField(drawing)
+    energy = None
+    if opts.search_verify > 0:
+        def energy(d, t):
+            return problem.energy_at(d, t, opts.search_sigma)
+
+    def search(d, t, verified=True, rolls_deg=opts.search_rolls_deg):
+        return search_limbs(problem, d, t, field, *opts.search_dirs,
+                            turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
+                            rolls_deg=rolls_deg, max_edges=opts.search_max_edges,
+                            visibility=opts.search_visibility and verified,
+                            energy=energy if verified else None,
+                            n_verify=max(opts.search_verify, 1), beam=opts.search_beam)
+    return field, energy, search
+
+
+def search_starts(skeleton, drawing, scale, starts, options=None) -> dict:
+    """The limb search :func:`_fit` makes of each start, made ahead: ``{pose key:
+    (energy-checked, plain)}`` (plain None unless ``search='both'``; empty without a
+    search). ``_fit(searched=...)`` takes them instead of searching those starts again
+    (the same moves: the search is a function of the pose, drawing and options)."""
+    opts = _options(options)
+    out = {}
+    if not len(starts) or opts.search == "none":
+        return out
+    problem = _Problem(skeleton, skin_model_for(skeleton), drawing, scale, opts)
+    _, _, search = _start_search(problem, drawing, opts)
+    for d, t in starts:
+        d, t = np.asarray(d, float), np.asarray(t, float)
+        out[_Problem.pose_key(d, t)] = (search(d, t, True),
+                                        search(d, t, False) if opts.search == "both" else None)
+    return out
+
+
+def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None) -> FitResult:
     """Refine poses so the posed mesh's visible occluding contours match ``drawing``.
 
     skeleton : :class:`~..skeleton.Skeleton` with ``vertices``, ``weights``, ``triangles``
@@ -679,6 +793,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
         (``u = x/s``, ``v = −z/s``)
     initial_poses : list of ``(deltas (B, 3, 3), root_translation (3,))`` starts
     options : :class:`FitOptions`, a dict of its fields, or None
+    searched : None, or ``lookup(pose key) -> (energy-checked, plain) or None``: a start's
+        limb search done ahead (:func:`search_starts`, :meth:`FitAhead.searched`), asked
+        for in the order of the starts; the others are searched here
 
     Every start is first moved by the limb search (``search``: 'both' gives two starts, the
     energy-checked and the plain search); every start runs ``coarse_iterations`` LM
@@ -698,31 +815,24 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options) -> FitResult:
     problem = _Problem(skeleton, model, drawing, scale, opts)
     t1 = time.perf_counter()
     starts = [(np.asarray(d, float), np.asarray(t, float)) for d, t in initial_poses]
-    from .search import (DistanceField, depth_flipped_limb, exchanged_limbs, grafted_limbs,
-                         least_energy, limb_chains, limb_crossing, limb_directions,
-                         mirror_chain_pairs, search_limb_pairs, search_limbs, swapped_limbs)
-    field = energy = None
-    if opts.search != "none":
-        field = DistanceField(drawing)
-        if opts.search_verify > 0:
-            def energy(d, t):
-                return problem.energy_at(d, t, opts.search_sigma)
-
-        def search(d, t, verified=True, rolls_deg=opts.search_rolls_deg):
-            return search_limbs(problem, d, t, field, *opts.search_dirs,
-                                turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
-                                rolls_deg=rolls_deg, max_edges=opts.search_max_edges,
-                                visibility=opts.search_visibility and verified,
-                                energy=energy if verified else None,
-                                n_verify=max(opts.search_verify, 1), beam=opts.search_beam)
-        def searched(verified):
-            return [search(d, t, verified) for d, t in starts]
+    from .search import (depth_flipped_limb, exchanged_limbs, grafted_limbs, least_energy,
+                         limb_chains, limb_crossing, limb_directions, mirror_chain_pairs,
+                         search_limb_pairs, swapped_limbs)
+    field, energy, search = _start_search(problem, drawing, opts)
+    if search is not None:
+        def searched_pair(d, t):
+            """(energy-checked, plain or None) moves of one start: done ahead, or here"""
+            pair = searched(_Problem.pose_key(d, t)) if searched is not None else None
+            if pair is None:
+                pair = (search(d, t, True), search(d, t, False) if opts.search == "both" else None)
+            return pair
+        checked, plain = zip(*[searched_pair(d, t) for d, t in starts])
         if opts.search == "both":
             # the energy-checked search and the plain one reach different basins; the fit
             # keeps whichever ends lowest
-            starts = searched(True) + searched(False)
+            starts = list(checked) + list(plain)
         else:
-            starts = searched(True) if opts.search == "replace" else starts + searched(True)
+            starts = list(checked) if opts.search == "replace" else starts + list(checked)
     t_search = time.perf_counter()
     runs = [_Run(problem, d, t) for d, t in starts]
     for r in runs:

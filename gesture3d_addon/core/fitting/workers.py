@@ -2,15 +2,15 @@
 
 The fit holds the GIL for most of its time (many small numpy operations), so threads do
 not run two fits at once; processes do. A child is forked (it inherits the skeleton, the
-skin model and the drawing: nothing is sent to it but an index) and sends its results
-back, pickled, through a pipe. The results are those of running the same calls here, to
-the bit: the code and its inputs are the same.
+skin model and the drawing: nothing is sent to it) and sends each result back, pickled,
+through a pipe as soon as it has it. The results are those of making the same calls
+here, to the bit: the code and its inputs are the same.
 
 Forking is only done where it is safe: on Linux (macOS's system frameworks do not survive
 a fork without exec; Windows has no fork). Anything that goes wrong in a child — an
-exception, a crash, no answer within the time limit — is not an error: the calls that
-child had are run here instead, so the caller gets the same results (or the same
-exception) it would get without workers, only later.
+exception, a crash, no answer in time — is not an error: the calls it had not answered
+are made here instead, so the caller gets the same results (or the same exception) it
+would get without workers, only later.
 """
 from __future__ import annotations
 
@@ -19,14 +19,14 @@ import sys
 import time
 import traceback
 
-#: A child that has not answered this many times the parent's own work after the parent
-#: finished (and at least :data:`MIN_WAIT_S`) is stopped and its calls run here.
+#: A child that has not answered within this many times the time since it was started
+#: (and at least :data:`MIN_WAIT_S`) is stopped and its calls are made here.
 WAIT_FACTOR = 3.0
 MIN_WAIT_S = 30.0
 
 
 def fork_available() -> bool:
-    """True where :func:`map_with_workers` forks (Linux with the ``fork`` start method)."""
+    """True where :class:`ForkedCalls` forks (Linux with the ``fork`` start method)."""
     if not sys.platform.startswith("linux"):
         return False
     import multiprocessing
@@ -50,70 +50,86 @@ def default_workers() -> int:
     return min(2, available_cores()) if fork_available() else 1
 
 
-def _child(fn, items, conn):
+def _run_calls(calls, conn):
+    """The child: each call in order, each result sent as ``('ok', i, value)``; the first
+    exception is sent as ``('error', i, traceback)`` and ends the child."""
     try:
-        conn.send(("ok", [fn(x) for x in items]))
-    except BaseException:  # noqa: BLE001 - the parent runs the calls itself and raises
-        try:
-            conn.send(("error", traceback.format_exc()))
-        except Exception:  # noqa: BLE001
-            pass
+        for i, call in enumerate(calls):
+            try:
+                value = call()
+            except BaseException:  # noqa: BLE001 - the parent makes the call and raises
+                conn.send(("error", i, traceback.format_exc()))
+                return
+            conn.send(("ok", i, value))
     finally:
         conn.close()
 
 
-def map_with_workers(fn, items, workers: int, main=None):
-    """``(main(), [fn(x) for x in items])``, the items on up to ``workers − 1`` forked
-    children (item i on child ``i mod (workers − 1)``) while this process runs ``main``
-    (a callable without arguments, or None: then the first result is None).
+class ForkedCalls:
+    """Calls without arguments made in order on one forked child while this process goes
+    on; :meth:`result` gives call i's value, waiting for the child as needed.
 
-    With ``workers <= 1``, no items, or no fork (:func:`fork_available`) everything runs
-    here, one after the other. A child that fails is replaced by running its items here,
-    so the results (or the exception raised) are those of the plain loop."""
-    items = list(items)
-    n_children = min(max(0, int(workers) - 1), len(items))
-    if n_children == 0 or not fork_available():
-        first = main() if main is not None else None
-        return first, [fn(x) for x in items]
-    import multiprocessing
-    ctx = multiprocessing.get_context("fork")
-    shares = [list(range(i, len(items), n_children)) for i in range(n_children)]
-    children = []
-    try:
-        for share in shares:
+    fork : False (or no :func:`fork_available`, or no calls) makes every call here, when
+        :meth:`result` first asks for it. A child that fails is treated the same way from
+        the first call it did not answer. Use as a context manager (or call
+        :meth:`close`): a child still running then is stopped."""
+
+    def __init__(self, calls, fork: bool = True):
+        self.calls = list(calls)
+        self._results = {}
+        self._proc = self._conn = None
+        self._started = time.perf_counter()
+        if fork and self.calls and fork_available():
+            import multiprocessing
+            ctx = multiprocessing.get_context("fork")
             recv, send = ctx.Pipe(duplex=False)
-            p = ctx.Process(target=_child, args=(fn, [items[i] for i in share], send),
-                            daemon=True)
-            p.start()
+            self._proc = ctx.Process(target=_run_calls, args=(self.calls, send), daemon=True)
+            self._proc.start()
             send.close()
-            children.append((p, recv, share))
-        t0 = time.perf_counter()
-        first = main() if main is not None else None
-        wait = max(MIN_WAIT_S, WAIT_FACTOR * (time.perf_counter() - t0))
-        results = [None] * len(items)
-        for p, recv, share in children:
-            got = None
-            try:
-                if recv.poll(wait):
-                    status, value = recv.recv()
-                    if status == "ok" and len(value) == len(share):
-                        got = value
-            except (EOFError, OSError):
-                got = None
-            finally:
-                recv.close()
-            if got is None:
-                # the child raised, crashed or hung: run its items here (the same results,
-                # or the same exception)
-                if p.is_alive():
-                    p.terminate()
-                got = [fn(items[i]) for i in share]
-            for i, r in zip(share, got):
-                results[i] = r
-        return first, results
-    finally:
-        for p, recv, _ in children:
-            if p.is_alive():
-                p.terminate()
-            p.join(timeout=5)
-            recv.close()
+            self._conn = recv
+
+    @property
+    def forked(self) -> bool:
+        """True while a child is answering the calls."""
+        return self._conn is not None
+
+    def _receive(self):
+        """The child's next answer into ``_results``; False when it failed (stopped)."""
+        wait = max(MIN_WAIT_S, WAIT_FACTOR * (time.perf_counter() - self._started))
+        try:
+            if self._conn.poll(wait):
+                status, i, value = self._conn.recv()
+                if status == "ok":
+                    self._results[i] = value
+                    return True
+        except (EOFError, OSError):
+            pass
+        # raised, crashed or hung: the calls it has not answered are made here (the same
+        # values, or the same exception)
+        self.close()
+        return False
+
+    def result(self, i: int):
+        """Call ``i``'s value (its exception raised here when it raises)."""
+        while i not in self._results and self.forked:
+            self._receive()
+        if i not in self._results:
+            self._results[i] = self.calls[i]()
+        return self._results[i]
+
+    def close(self):
+        if self._proc is not None:
+            if self._proc.is_alive():
+                self._proc.terminate()
+            self._proc.join(timeout=5)
+            self._proc = None
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
