@@ -112,9 +112,11 @@ class FitOptions:
     undrawn_energy_rise: float = 0.08   # ... and the whole energy less than this
     restart_energy: float = 0.0         # fit_pose_to_drawing's restarts run only when the fit
                                         # from the first list of starts ends at or above this
-                                        # energy (0: always). 0.1 skips half of them (mean solve
-                                        # -21%) but costs accuracy on the held-out drawings
-                                        # (fit_pose_to_drawing's docstring)
+                                        # energy (0: always, on the other core at once). 0.1
+                                        # skips half of them (one core: mean solve -21%) but
+                                        # costs accuracy on the held-out drawings, and the
+                                        # restarts then wait for the first list (slower on 2
+                                        # cores; fit_pose_to_drawing's docstring)
 
 
 @dataclass
@@ -679,12 +681,13 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
     lower of two funnels whose bind poses were centred on the drawing by the joints' and
     by the skin's box: clean PCK@0.05 0.859 / 0.857 alone, 0.880 together). Skipping the
     restart when the first fit ends below ``restart_energy`` = 0.1 (it seems to explain the
-    drawing then) halves the solve time of half the drawings (benchmark median 13.1 ->
-    8.6 s), but the restart's lower energy was the better pose in 18 of the 27 drawings
-    where the choice changed (bone angles): on the benchmark clean PCK@0.05 0.889 ->
-    0.892, perturbed 0.808 -> 0.809, on the held-out drawings clean 0.869 -> 0.858
-    (barbarian_use_item 0.95 -> 0.71), success 0.667 -> 0.611 -- so the default is 0,
-    always."""
+    drawing then) halved the one-core solve time of half the drawings (benchmark median
+    13.1 -> 8.6 s, before the restarts ran on the other core; with ``restart_energy`` > 0
+    they must wait for the first list), but the restart's lower energy was the better pose
+    in 18 of the 27 drawings where the choice changed (bone angles): on the benchmark
+    clean PCK@0.05 0.889 -> 0.892, perturbed 0.808 -> 0.809, on the held-out drawings
+    clean 0.869 -> 0.858 (barbarian_use_item 0.95 -> 0.71), success 0.667 -> 0.611 -- so
+    the default is 0, always."""
     from .threads import single_blas_thread
     opts = _options(options)
     t0 = time.perf_counter()
