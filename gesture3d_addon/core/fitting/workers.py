@@ -50,10 +50,25 @@ def default_workers() -> int:
     return min(2, available_cores()) if fork_available() else 1
 
 
-def _run_calls(calls, conn):
-    """The child: each call in order, each result sent as ``('ok', i, value)``; the first
-    exception is sent as ``('error', i, traceback)`` and ends the child."""
+def _die_with_parent():
+    """Linux: have the kernel stop this child when its parent dies (best effort)."""
     try:
+        import ctypes
+        import signal
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)          # PR_SET_PDEATHSIG
+    except Exception:  # noqa: BLE001 - without it the child only outlives a killed parent
+        pass
+
+
+def _run_calls(calls, parent_pid, conn):
+    """The child: each call in order, each result sent as ``('ok', i, value)``; the first
+    exception is sent as ``('error', i, traceback)`` and ends the child, as does a parent
+    that has gone (nobody reads the pipe any more)."""
+    _die_with_parent()
+    try:
+        if os.getppid() != parent_pid:
+            return                                            # the parent died before we began
         for i, call in enumerate(calls):
             try:
                 value = call()
@@ -61,6 +76,8 @@ def _run_calls(calls, conn):
                 conn.send(("error", i, traceback.format_exc()))
                 return
             conn.send(("ok", i, value))
+    except (BrokenPipeError, EOFError, OSError):
+        pass
     finally:
         conn.close()
 
@@ -83,7 +100,8 @@ class ForkedCalls:
             import multiprocessing
             ctx = multiprocessing.get_context("fork")
             recv, send = ctx.Pipe(duplex=False)
-            self._proc = ctx.Process(target=_run_calls, args=(self.calls, send), daemon=True)
+            self._proc = ctx.Process(target=_run_calls, args=(self.calls, os.getpid(), send),
+                                     daemon=True)
             self._proc.start()
             send.close()
             self._conn = recv
