@@ -316,6 +316,26 @@ c556231 to the bit):
       (barbarian_use_item 0.95 -> 0.71), perturbed 0.771 -> 0.769; of its 10 changed
       drawings 8 have worse bone angles -- over both sets the restart's lower energy was
       the better pose in 18 of 27. Kept as FitOptions.restart_energy, default 0 (always).
+Measured 2026-12-16, session 12 (speed; every value of the 93 benchmark drawings is that of
+session 11 to the digit, at 4e2f94b and at ea6905c):
+
+    z-buffer and limb-search scores column by column (1-D gathers): the same rasters (372
+      meshes of the saved fits, culled and whole, two pixel sizes) and scores (19 calls of a
+      knight_hit search) bit for bit; 1.4 -> 0.85 ms a map; six clean fits one after the
+      other 60.9 -> 56.9 s, their energies unchanged to 12 digits
+    the restart list on a forked process while the first list runs (workers.py; threads
+      were no faster, the GIL): knight_hit CLI solve 11.55 -> 6.94 s, the same result
+      JSON. `make benchmark` now runs one drawing at a time (--jobs 1: each solve has both
+      cores): solve median all 93 13.06 -> 7.08 s, humanoids 14.18 -> 7.45 s, clean 13.61
+      -> 7.24 s. Two processes at once each run ~20% slower than one alone on this box
+      (the restart: 4.3-4.7 s alone, 5.5-5.9 s beside the first list)
+    the restart and the limb search of the last FIT_BIND_SEARCHED_AHEAD bind starts
+      started on the child before the matcher (FitAhead): three drawings twice each, the
+      restart only ahead / 1 / 2 / 3 bind starts searched ahead: 51.2 / 48.5 / 46.7 /
+      47.6 s (with all 3 the child finishes last). `make benchmark` at ea6905c: solve
+      median all 93 6.40 s (p90 8.24), humanoids 6.67 s, clean 6.33 s; 2D step median
+      0.87 s (humanoids, beside the child). Whole CPU work of a humanoid solve ~12 s, so
+      two cores cannot go below ~6 s: the < 2 s bar needs ~3x less work
 """
 
 import argparse
