@@ -233,7 +233,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         # the fit's work that needs no matcher (the bind poses' limb search, the restart)
         # starts now on the other core (fitting.workers), the same results as after it
         ahead = FitAhead(skeleton, graph, drawing, s, fit_restarts,
-                         search_first=fit_bind[len(fit_bind) - FIT_BIND_SEARCHED_AHEAD:])
+                         search_first=fit_bind[max(0, len(fit_bind) - FIT_BIND_SEARCHED_AHEAD):])
         t1 = time.perf_counter()     # (its set-up counts as preparation)
     with ahead if ahead is not None else contextlib.nullcontext():
         n_lift = max(n_alternatives, FIT_ALTERNATIVES if fit else 0, 0)

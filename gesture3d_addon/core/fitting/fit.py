@@ -23,7 +23,6 @@ fine.
 """
 from __future__ import annotations
 
-import os
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -582,11 +581,12 @@ class _Run:
                 self.done = True
 
 
-#: Processes the lists of starts of :func:`fit_pose_to_drawing` run on at once (the first
-#: list here, the restarts on forked children, :mod:`.workers`): ``GESTURE3D_FIT_WORKERS``
-#: if set, else the available cores up to 2 on Linux, 1 elsewhere. The results are the
-#: same on any number. Threads were tried first and were no faster (the fit holds the GIL:
-#: five clean drawings 51.96 s on two threads, 50.84 s on one).
+#: Processes a fit runs on: above 1, :class:`FitAhead` puts the restarts (and the limb
+#: search of the starts it is given) on a forked child while the first list of starts is
+#: fitted here (:mod:`.workers`). ``GESTURE3D_FIT_WORKERS`` if set, else the available
+#: cores up to 2 on Linux, 1 elsewhere. The results are the same on any number. Threads
+#: were tried first and were no faster (the fit holds the GIL: five clean drawings
+#: 51.96 s on two threads, 50.84 s on one).
 FIT_WORKERS = default_workers()
 
 
