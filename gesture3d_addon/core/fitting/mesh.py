@@ -170,13 +170,16 @@ def facing(model: SkinModel, posed: np.ndarray):
     (normal ``n_y < 0`` under the view along +Y) and facing away; edge-on (degenerate)
     triangles are neither."""
     tri = model.triangles
-    a, b, c = posed[tri[:, 0]], posed[tri[:, 1]], posed[tri[:, 2]]
-    # y component of cross(b − a, c − a), and the area for degeneracy.
-    u, w = b - a, c - a
-    ny = u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2]
-    au, aw = np.abs(u), np.abs(w)
-    scale = (np.maximum(np.maximum(au[:, 0], au[:, 1]), au[:, 2])     # column-wise: the
-             * np.maximum(np.maximum(aw[:, 0], aw[:, 1]), aw[:, 2]) + 1e-300)  # row max, faster
+    # column by column (1-D gathers; the same arithmetic as on (T, 3) blocks, ~2x faster)
+    px, py, pz = posed[:, 0].copy(), posed[:, 1].copy(), posed[:, 2].copy()
+    i0, i1, i2 = tri[:, 0], tri[:, 1], tri[:, 2]
+    ax, ay, az = px[i0], py[i0], pz[i0]
+    ux, uy, uz = px[i1] - ax, py[i1] - ay, pz[i1] - az          # u = b − a, w = c − a
+    wx, wy, wz = px[i2] - ax, py[i2] - ay, pz[i2] - az
+    # y component of cross(u, w), and the area for degeneracy
+    ny = uz * wx - ux * wz
+    scale = (np.maximum(np.maximum(np.abs(ux), np.abs(uy)), np.abs(uz))
+             * np.maximum(np.maximum(np.abs(wx), np.abs(wy)), np.abs(wz)) + 1e-300)
     return ny < -1e-9 * scale, ny > 1e-9 * scale
 
 
@@ -227,7 +230,6 @@ def contour_samples(model: SkinModel, posed: np.ndarray, scale: float, step: flo
     """
     if edges is None:
         edges = contour_edges(model, posed)
-    p2 = project(posed, scale)
     frac = 1.0
     if max_samples is not None and len(edges) > max_samples:
         # too many edges: a fixed random subset (stable from pose to pose, so the energy
@@ -235,11 +237,13 @@ def contour_samples(model: SkinModel, posed: np.ndarray, scale: float, step: flo
         frac = max_samples / len(edges)
         edges = edges[_edge_keys(model)[edges] < frac]
     ev = model.edges[edges]
-    a, b = p2[ev[:, 0]], p2[ev[:, 1]]
-    d = b - a
-    ln = np.linalg.norm(d, axis=1)
-    keep = ln > 1e-9
-    ev, a, d, ln = ev[keep], a[keep], d[keep], ln[keep]
+    # :func:`project` column by column (1-D gathers, the same arithmetic, ~2x faster)
+    u, v = posed[:, 0] / scale, -posed[:, 2] / scale
+    ax, ay = u[ev[:, 0]], v[ev[:, 0]]
+    dx, dy = u[ev[:, 1]] - ax, v[ev[:, 1]] - ay
+    ln = np.sqrt(dx * dx + dy * dy)
+    keep = np.flatnonzero(ln > 1e-9)
+    ev, ax, ay, dx, dy, ln = ev[keep], ax[keep], ay[keep], dx[keep], dy[keep], ln[keep]
     if frac < 1.0:
         lw = ln / frac
     else:
@@ -251,9 +255,9 @@ def contour_samples(model: SkinModel, posed: np.ndarray, scale: float, step: flo
     starts = np.cumsum(k) - k
     j = np.arange(len(rep)) - starts[rep]
     t = (j + 0.5) / k[rep]
-    pts = a[rep] + t[:, None] * d[rep]
-    tang = d[rep] / ln[rep, None]
-    normals = np.column_stack([-tang[:, 1], tang[:, 0]])
+    dxr, dyr, lnr = dx[rep], dy[rep], ln[rep]
+    pts = np.column_stack([ax[rep] + t * dxr, ay[rep] + t * dyr])
+    normals = np.column_stack([-(dyr / lnr), dxr / lnr])   # the unit tangent turned +90°
     weight = (lw / k)[rep]
     return pts, normals, ev[rep, 0], ev[rep, 1], t, weight
 
