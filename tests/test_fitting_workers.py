@@ -87,3 +87,24 @@ def test_default_workers_follow_the_environment(monkeypatch):
     assert workers.default_workers() == expected
     monkeypatch.setattr(workers, "fork_available", lambda: False)
     assert workers.default_workers() == 1
+
+
+def _in_a_pool_worker(x):
+    with ForkedCalls([lambda: x * 10]) as calls:
+        return calls.forked, calls.result(0)
+
+
+def test_a_process_that_may_not_fork_makes_the_calls_here(monkeypatch):
+    """A daemonic multiprocessing worker (a batch script's Pool) may not have children:
+    the calls are then made here instead of failing."""
+    import multiprocessing
+    import multiprocessing.process as mp_process
+    if FORKS:
+        with multiprocessing.get_context("fork").Pool(1) as pool:
+            assert pool.apply(_in_a_pool_worker, (3,)) == (False, 30)
+
+    def refuse(self):
+        raise AssertionError("daemonic processes are not allowed to have children")
+    monkeypatch.setattr(mp_process.BaseProcess, "start", refuse)
+    with ForkedCalls([lambda: _square_and_pid(4)]) as calls:
+        assert not calls.forked and calls.result(0) == (16, PARENT)

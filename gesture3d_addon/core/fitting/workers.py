@@ -100,11 +100,18 @@ class ForkedCalls:
             import multiprocessing
             ctx = multiprocessing.get_context("fork")
             recv, send = ctx.Pipe(duplex=False)
-            self._proc = ctx.Process(target=_run_calls, args=(self.calls, os.getpid(), send),
-                                     daemon=True)
-            self._proc.start()
-            send.close()
-            self._conn = recv
+            proc = ctx.Process(target=_run_calls, args=(self.calls, os.getpid(), send),
+                               daemon=True)
+            try:
+                proc.start()
+            except (AssertionError, OSError, RuntimeError, ValueError):
+                # no child here (this is a daemonic multiprocessing worker — a batch
+                # script's Pool —, or the system refused the fork): the calls run here
+                recv.close()
+            else:
+                self._proc, self._conn = proc, recv
+            finally:
+                send.close()
 
     @property
     def forked(self) -> bool:
