@@ -336,6 +336,14 @@ session 11 to the digit, at 4e2f94b and at ea6905c):
       median all 93 6.40 s (p90 8.24), humanoids 6.67 s, clean 6.33 s; 2D step median
       0.87 s (humanoids, beside the child). Whole CPU work of a humanoid solve ~12 s, so
       two cores cannot go below ~6 s: the < 2 s bar needs ~3x less work
+    facing and contour_samples column by column (the same bits on 93 poses; 0.21 -> 0.10
+      and 0.27 -> 0.14 ms a call): `make benchmark` at 8b1a430 solve median all 93 6.51 s,
+      humanoids 7.15 s (per drawing 1.10x the ea6905c run: the box was slower that hour --
+      the change only makes two functions faster, every value is the same); held out at
+      00b8f19: all 54 5.58 s, humanoids 6.30 s. The matcher beside the child: 2D step
+      median 1.00-1.01 s (humanoids) inside the default pipeline, against 0.73-0.85 s for
+      `gesture3d` alone; OPENBLAS_NUM_THREADS=1 makes no difference (8 drawings twice:
+      8.27 / 7.63 s against 7.80 / 7.75 s of matching)
 """
 
 import argparse
