@@ -18,6 +18,7 @@ import os
 import sys
 import time
 import traceback
+import warnings
 
 #: A child that has not answered within this many times the time since it was started
 #: (and at least :data:`MIN_WAIT_S`) is stopped and its calls are made here.
@@ -103,7 +104,14 @@ class ForkedCalls:
             proc = ctx.Process(target=_run_calls, args=(self.calls, os.getpid(), send),
                                daemon=True)
             try:
-                proc.start()
+                with warnings.catch_warnings():
+                    # Python 3.12+ warns that a fork of a process with threads (Blender
+                    # has its own) may deadlock the child; a child that hangs is stopped
+                    # and its calls made here (``_receive``), so the warning says nothing
+                    # a user can act on
+                    warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks",
+                                            category=DeprecationWarning)
+                    proc.start()
             except (AssertionError, OSError, RuntimeError, ValueError):
                 # no child here (this is a daemonic multiprocessing worker — a batch
                 # script's Pool —, or the system refused the fork): the calls run here
