@@ -781,9 +781,14 @@ def search_starts(skeleton, drawing, scale, starts, options=None) -> dict:
     _, _, search = _start_search(problem, drawing, opts)
     for d, t in starts:
         d, t = np.asarray(d, float), np.asarray(t, float)
-        out[_Problem.pose_key(d, t)] = (search(d, t, True),
-                                        search(d, t, False) if opts.search == "both" else None)
+        out[_Problem.pose_key(d, t)] = _searched_pair(search, d, t, opts)
     return out
+
+
+def _searched_pair(search, d, t, opts: FitOptions):
+    """``(energy-checked, plain)`` limb search of one start (plain None unless
+    ``search='both'``); ``search`` from :func:`_start_search`."""
+    return search(d, t, True), search(d, t, False) if opts.search == "both" else None
 
 
 def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None) -> FitResult:
@@ -826,9 +831,7 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
         def searched_pair(d, t):
             """(energy-checked, plain or None) moves of one start: done ahead, or here"""
             pair = searched(_Problem.pose_key(d, t)) if searched is not None else None
-            if pair is None:
-                pair = (search(d, t, True), search(d, t, False) if opts.search == "both" else None)
-            return pair
+            return pair if pair is not None else _searched_pair(search, d, t, opts)
         checked, plain = zip(*[searched_pair(d, t) for d, t in starts])
         if opts.search == "both":
             # the energy-checked search and the plain one reach different basins; the fit
