@@ -127,20 +127,19 @@ class ForkedCalls:
         return self._conn is not None
 
     def _receive(self):
-        """The child's next answer into ``_results``; False when it failed (stopped)."""
+        """The child's next answer into ``_results``; a child that failed is stopped."""
         wait = max(MIN_WAIT_S, WAIT_FACTOR * (time.perf_counter() - self._started))
         try:
             if self._conn.poll(wait):
                 status, i, value = self._conn.recv()
                 if status == "ok":
                     self._results[i] = value
-                    return True
+                    return
         except (EOFError, OSError):
             pass
         # raised, crashed or hung: the calls it has not answered are made here (the same
         # values, or the same exception)
         self.close()
-        return False
 
     def result(self, i: int):
         """Call ``i``'s value (its exception raised here when it raises)."""
