@@ -344,6 +344,9 @@ session 11 to the digit, at 4e2f94b and at ea6905c):
       median 1.00-1.01 s (humanoids) inside the default pipeline, against 0.73-0.85 s for
       `gesture3d` alone; OPENBLAS_NUM_THREADS=1 makes no difference (8 drawings twice:
       8.27 / 7.63 s against 7.80 / 7.75 s of matching)
+    `make benchmark` at 463b69e (a refactor of the start search, same values): solve median
+      all 93 6.06 s (p90 7.87), humanoids 6.45 s, clean 6.17 s; 2D step 0.89 s (humanoids)
+      inside the default pipeline and for `gesture3d`
 """
 
 import argparse
