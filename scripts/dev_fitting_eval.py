@@ -347,6 +347,39 @@ session 11 to the digit, at 4e2f94b and at ea6905c):
     `make benchmark` at 463b69e (a refactor of the start search, same values): solve median
       all 93 6.06 s (p90 7.87), humanoids 6.45 s, clean 6.17 s; 2D step 0.89 s (humanoids)
       inside the default pipeline and for `gesture3d`
+Measured 2026-12-16, session 13 (the clean 31, --starts pipeline+bind --yaws=-40,0,40
+--restart skin, the benchmark's fit: 0.888 angle mean/median 22.3/12.2 depth 0.851 success
+0.48, the same as `make benchmark`; nothing below adopted, the solver is unchanged):
+
+    the fit from the truth (40 LM iterations) ends far below the fits that fail: knight_throw
+      0.038 vs 0.104, knight_hit 0.050 vs 0.069, knight_use_item 0.037 vs 0.089,
+      barbarian_interact 0.037 vs 0.117, mage_use_item 0.039 vs 0.085, mage_pickup 0.036
+      vs 0.142, every one with bone angles of 2-5 deg. In five of nine KayKit failures the
+      fitted torso is within 8 deg of the truth's (hips, spine, chest; knight_throw's chest
+      30) and only the arms are wrong; in the other four it is 16-82 deg off
+    why the arms: the limb search's two-sided score charges every tau of visible contour
+      its distance to the strokes (~0.1 tau per tau even on a stroke: the raster) and pays
+      nothing for lying on strokes that the rest of the body already has within tau, so an
+      arm tucked behind the body scores ~0: knight_use_item's right arm as fitted 0.68
+      (6 tau of visible contour), the truth's arm grafted on 9.5 (42 tau; 4.6 after a
+      10-iteration refit that takes the energy 0.105 -> 0.039). None of the 4-8 best
+      proposals comes within 50 deg of the truth's arm (upper/lower arm 52-133 deg off)
+    the one-sided score (contour on strokes earns) proposes truth-like arms (knight_use_item
+      right arm 3/21 deg, barbarian_interact 17/27), and its proposals lower the energy at
+      the saved fits in 7 of 8 failures (raw check) -- but the bone angles get worse in 4
+      (the left arm moves: 32.7 -> 41.4, 24.7 -> 33.3, 31.2 -> 39.6, 39.6 -> 53.7 deg) and
+      better in 3 by 0.2-1.5 deg: the energy prefers many wrong arms to the fitted one, not only the true one
+    two-sided score with a dead zone (distances under 0.2 tau free) and 0.5 tau as
+      "explained by the rest": clean 0.871 23.1/10.9 0.843 0.35; dead zone alone: 0.885
+      23.5/10.9 0.832 0.35 (success 0.48 -> 0.35 both)
+    two-bone moves that keep the chain's end where it is in the picture (each first-bone
+      direction with the second bone re-aimed at the wrist's 2D spot, both depth signs):
+      merged into the proposals: clean 0.884 24.7/13.9 0.818 0.39; the best one added to
+      them: 0.874 24.6/13.0 0.810 0.39
+    the lowest energy of those three fits (the benchmark's, both two-bone variants) case by
+      case: clean 0.918 21.1/11.2 0.835 0.55; of two: 0.902-0.908, success 0.52. Only
+      where the benchmark's fit ends above 0.08 (10 of 31): 0.913 21.6/11.6 0.843 0.52 --
+      four more funnels for one more success. Six funnels are not 70%
 """
 
 import argparse
