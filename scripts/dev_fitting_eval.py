@@ -380,6 +380,14 @@ Measured 2026-12-16, session 13 (the clean 31, --starts pipeline+bind --yaws=-40
       case: clean 0.918 21.1/11.2 0.835 0.55; of two: 0.902-0.908, success 0.52. Only
       where the benchmark's fit ends above 0.08 (10 of 31): 0.913 21.6/11.6 0.843 0.52 --
       four more funnels for one more success. Six funnels are not 70%
+    limbs chosen jointly at the saved fits: per limb the 4 best two-sided and 4 best one-sided
+      proposals and its depth flip, each refitted 10 iterations, then two rounds of limb
+      grafts from those kept where the energy falls, then 40 iterations: the energy falls in
+      11 of 12 (8 failures, 4 successes), e.g. mage_use_item 0.085 -> 0.051, barbarian_throw
+      0.048 -> 0.035, but the bone angles get worse in 5 of the 8 failures (mage_use_item
+      24.7 -> 36.0, mage_pickup 34.6 -> 45.2) and knight_pickup's success is lost (19.7 ->
+      20.1); the fits from the truth sit lower still (0.036-0.050). A better local minimum is
+      not a better pose here: only the global one is, and finding it is a global search
 """
 
 import argparse
