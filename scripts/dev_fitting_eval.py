@@ -388,6 +388,10 @@ Measured 2026-12-16, session 13 (the clean 31, --starts pipeline+bind --yaws=-40
       24.7 -> 36.0, mage_pickup 34.6 -> 45.2) and knight_pickup's success is lost (19.7 ->
       20.1); the fits from the truth sit lower still (0.036-0.050). A better local minimum is
       not a better pose here: only the global one is, and finding it is a global search
+    the energy's two terms at the failed fits and at the fits from the truth: drawing -> model
+      0.014-0.063 against 0.004-0.008 (the truth explains every stroke), model -> drawing
+      0.050-0.129 against 0.028-0.045. Weighting drawing -> model up (FitOptions
+      w_drawing_to_model): 2: clean 0.876 24.8/14.0 0.826 0.29; 3: 0.870 23.4/12.3 0.832 0.35
 """
 
 import argparse
