@@ -392,6 +392,13 @@ Measured 2026-12-16, session 13 (the clean 31, --starts pipeline+bind --yaws=-40
       0.014-0.063 against 0.004-0.008 (the truth explains every stroke), model -> drawing
       0.050-0.129 against 0.028-0.045. Weighting drawing -> model up (FitOptions
       w_drawing_to_model): 2: clean 0.876 24.8/14.0 0.826 0.29; 3: 0.870 23.4/12.3 0.832 0.35
+    what the failed arms look like (knight_use_item, barbarian_interact, mage_use_item drawn
+      over the strokes): the fitted hand sticks out beside the body on empty paper, the
+      true hand is in front of the body on its drawn outline. The search's tau (0.05 H) is
+      about a KayKit hand's size, so a hand beside the outline is barely charged; at 0.03 H
+      and 0.02 H the true arm still scores worse in 2 of 3 (its long visible outline adds
+      up distance, the stuck-out hand's short one does not): the score's sum over contour
+      length, not its scale, is what favours the wrong arm
 """
 
 import argparse
