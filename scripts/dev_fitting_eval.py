@@ -358,9 +358,10 @@ Measured 2026-12-16, session 13 (the clean 31, --starts pipeline+bind --yaws=-40
       fitted torso is within 8 deg of the truth's (hips, spine, chest; knight_throw's chest
       30) and only the arms are wrong; in the other four it is 16-82 deg off
     why the arms: the limb search's two-sided score charges every tau of visible contour
-      its distance to the strokes (~0.1 tau per tau even on a stroke: the raster) and pays
-      nothing for lying on strokes that the rest of the body already has within tau, so an
-      arm tucked behind the body scores ~0: knight_use_item's right arm as fitted 0.68
+      its distance to the strokes (the true arm, refitted, 0.11 a tau) and pays nothing for
+      lying on strokes that the rest of the body already has within tau, so an arm mostly
+      hidden behind the body (its hand showing beside it) scores little: knight_use_item's
+      right arm as fitted 0.68
       (6 tau of visible contour), the truth's arm grafted on 9.5 (42 tau; 4.6 after a
       10-iteration refit that takes the energy 0.105 -> 0.039). None of the 4-8 best
       proposals comes within 50 deg of the truth's arm (upper/lower arm 52-133 deg off)
