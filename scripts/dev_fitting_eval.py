@@ -356,7 +356,7 @@ Measured 2026-12-16, session 13 (the clean 31, --starts pipeline+bind --yaws=-40
       barbarian_interact 0.037 vs 0.117, mage_use_item 0.039 vs 0.085, mage_pickup 0.036
       vs 0.142, every one with bone angles of 2-5 deg. In five of nine KayKit failures the
       fitted torso is within 8 deg of the truth's (hips, spine, chest; knight_throw's chest
-      30) and only the arms are wrong; in the other four it is 16-82 deg off
+      30) and only the arms are wrong; in the other four its worst bone is 30-82 deg off
     why the arms: the limb search's two-sided score charges every tau of visible contour
       its distance to the strokes (the true arm, refitted, 0.11 a tau) and pays nothing for
       lying on strokes that the rest of the body already has within tau, so an arm mostly
@@ -400,6 +400,15 @@ Measured 2026-12-16, session 13 (the clean 31, --starts pipeline+bind --yaws=-40
       and 0.02 H the true arm still scores worse in 2 of 3 (its long visible outline adds
       up distance, the stuck-out hand's short one does not): the score's sum over contour
       length, not its scale, is what favours the wrong arm
+    the raw energy check is what rejects the right arm: knight_use_item's one-sided proposal
+      within 3/21 deg of the true arm checks at 0.100 (the fit 0.089) but reaches 0.039
+      after a 10-iteration refit, the arm then 3/1 deg off and the pose's angle mean 15.5.
+      Every limb's 8 best one-sided proposals refitted 10 iterations each, the lowest
+      refitted pose taken, two rounds, then 40 iterations, at the saved fits of 8 failures
+      and 4 successes: angle mean 24.1 -> 23.1, median 12.5 -> 9.6, PCK 0.861 -> 0.874,
+      depth 0.828 -> 0.820, success 0.33 -> 0.33 (knight_use_item 32.7 -> 15.4 but PCK
+      0.86, knight_throw 36.8 -> 24.7; barbarian_interact 31.2 -> 45.1, barbarian_pickup
+      39.6 -> 47.8; the 4 successes kept) at 8-45 refits (up to 7 s) a drawing: not pursued
 """
 
 import argparse
