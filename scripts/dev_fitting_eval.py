@@ -361,15 +361,16 @@ Measured 2026-12-16, session 13 (the clean 31, --starts pipeline+bind --yaws=-40
       its distance to the strokes (the true arm, refitted, 0.11 a tau) and pays nothing for
       lying on strokes that the rest of the body already has within tau, so an arm mostly
       hidden behind the body (its hand showing beside it) scores little: knight_use_item's
-      right arm as fitted 0.68
-      (6 tau of visible contour), the truth's arm grafted on 9.5 (42 tau; 4.6 after a
-      10-iteration refit that takes the energy 0.105 -> 0.039). None of the 4-8 best
-      proposals comes within 50 deg of the truth's arm (upper/lower arm 52-133 deg off)
+      right arm as fitted 0.68 (6 tau of visible contour), the truth's arm grafted on 9.5
+      (42 tau; 4.6 after a 10-iteration refit that takes the energy 0.105 -> 0.039). None
+      of the 4-8 best proposals comes within 50 deg of the truth's arm (upper/lower arm
+      52-133 deg off)
     the one-sided score (contour on strokes earns) proposes truth-like arms (knight_use_item
       right arm 3/21 deg, barbarian_interact 17/27), and its proposals lower the energy at
       the saved fits in 7 of 8 failures (raw check) -- but the bone angles get worse in 4
       (the left arm moves: 32.7 -> 41.4, 24.7 -> 33.3, 31.2 -> 39.6, 39.6 -> 53.7 deg) and
-      better in 3 by 0.2-1.5 deg: the energy prefers many wrong arms to the fitted one, not only the true one
+      better in 3 by 0.2-1.5 deg: the energy prefers many wrong arms to the fitted one, not
+      only the true one
     two-sided score with a dead zone (distances under 0.2 tau free) and 0.5 tau as
       "explained by the rest": clean 0.871 23.1/10.9 0.843 0.35; dead zone alone: 0.885
       23.5/10.9 0.832 0.35 (success 0.48 -> 0.35 both)
