@@ -207,9 +207,15 @@ def contour_edges(model: SkinModel, posed: np.ndarray, faces=None) -> np.ndarray
     return np.flatnonzero(sel)
 
 
+def drawing_uv(points: np.ndarray, scale: float):
+    """View-frame points ``(..., 3)`` -> their drawing coordinates at offset 0, as two
+    arrays ``(u, v)`` of shape ``(...)``: ``u = x/s``, ``v = −z/s``."""
+    return points[..., 0] / scale, -points[..., 2] / scale
+
+
 def project(points: np.ndarray, scale: float) -> np.ndarray:
     """View-frame points ``(N, 3)`` -> drawing points ``(N, 2)`` at offset 0."""
-    return np.column_stack([points[:, 0] / scale, -points[:, 2] / scale])
+    return np.column_stack(drawing_uv(points, scale))
 
 
 def _edge_keys(model: SkinModel) -> np.ndarray:
@@ -237,8 +243,8 @@ def contour_samples(model: SkinModel, posed: np.ndarray, scale: float, step: flo
         frac = max_samples / len(edges)
         edges = edges[_edge_keys(model)[edges] < frac]
     ev = model.edges[edges]
-    # :func:`project` column by column (1-D gathers, the same arithmetic, ~2x faster)
-    u, v = posed[:, 0] / scale, -posed[:, 2] / scale
+    # projected column by column (1-D gathers, the same arithmetic, ~2x faster)
+    u, v = drawing_uv(posed, scale)
     ax, ay = u[ev[:, 0]], v[ev[:, 0]]
     dx, dy = u[ev[:, 1]] - ax, v[ev[:, 1]] - ay
     ln = np.sqrt(dx * dx + dy * dy)

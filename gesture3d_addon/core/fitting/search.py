@@ -31,6 +31,7 @@ from ..drawing import resample_drawing
 from ..kinematics import forward_kinematics, propagate_deltas
 from ..rotations import axis_angle_to_matrix, rotation_between
 from .visibility import OcclusionMap
+from .mesh import drawing_uv
 
 
 class DistanceField:
@@ -147,7 +148,7 @@ def _part_scores(part, Y, scale, field, tau, alpha=0.5, coverage=None, occlusion
     ce, cc = np.nonzero(contour)                                # (K,) edge, candidate
     fa = cc * n + part.edges[ce, 0]                             # flat (candidate, vertex) of
     fb = cc * n + part.edges[ce, 1]                             # each contour edge's ends
-    u, v = (Y[..., 0] / scale).ravel(), (-Y[..., 2] / scale).ravel()   # drawing frame
+    u, v = (c.ravel() for c in drawing_uv(Y, scale))
     ua, va, ub, vb = u[fa], v[fa], u[fb], v[fb]
     du, dv = ub - ua, vb - va
     ln = np.sqrt(du * du + dv * dv)
