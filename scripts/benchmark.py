@@ -399,8 +399,8 @@ solving, writing the pose); peak MB: the peak resident memory of the worker proc
 (`scripts/gesture3d.py pose`, Blender start-up included) is timed on one case per character. A case whose solve
 raised counts as PCK 0 and unsuccessful, and is left out of the angle, depth and time
 columns (see `errors`). With `--jobs 1` (the default) one drawing is solved at a time and
-each solve has the machine's cores: the fit's work that needs no matcher (its second list
-of starts, the restart, and two bind starts' limb search) runs on a forked process from
+each solve has the machine's cores: the fit's work that needs no matcher (the restart,
+its second list of starts, and two bind starts' limb search) runs on a forked process from
 before the matcher on (Linux; `GESTURE3D_FIT_WORKERS`, the same results on any number),
 so the solve time is a single drawing's on this machine. With
 more jobs each solve gets one core. Peak MB is the worker's own (a forked fit process
