@@ -31,7 +31,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bones", default=None, help="posing skeleton: comma-separated bone names")
     p.add_argument("--scale", default="auto", help="world units per SVG unit, or 'auto' (default)")
     p.add_argument("--output", default=None, help="save the posed scene as this .blend")
-    p.add_argument("--method", default=None, help="solver: 'bind' (baseline) or 'gesture3d' when available")
+    p.add_argument("--method", default=None, help="solver: 'gesture3d_fit' (default: the paper's matcher and 3D "
+                   "solve, then the mesh-contour fit), 'gesture3d' (the paper's pipeline alone) "
+                   "or 'bind' (baseline)")
 
 
 def build_parser() -> argparse.ArgumentParser:
