@@ -410,6 +410,45 @@ Measured 2026-12-16, session 13 (the clean 31, --starts pipeline+bind --yaws=-40
       depth 0.828 -> 0.820, success 0.33 -> 0.33 (knight_use_item 32.7 -> 15.4 but PCK
       0.86, knight_throw 36.8 -> 24.7; barbarian_interact 31.2 -> 45.1, barbarian_pickup
       39.6 -> 47.8; the 4 successes kept) at 8-45 refits (up to 7 s) a drawing: not pursued
+Measured 2026-12-16, session 14 (the clean 31, the benchmark's fit as in session 13;
+nothing below adopted, the solver is unchanged):
+
+    the oracle (scripts/dev_fit_oracle.py): every run's settled pose of both lists of starts
+      (each start's coarse run, the continued runs, the basin hops: 18-22 poses a drawing)
+      measured against the truth. The fit passes 15 drawings, the lowest-energy pose 14,
+      and the oracle (any of the poses, or the fit's) 16 of 31: knight_hit has a pose at
+      0.95/18.3 deg, the 5th by energy (0.068 against 0.063; the fit's 23.8); knight_death
+      passes only after the stub step. For the other 15 the search reaches no passing pose,
+      so no rule that picks among the poses it reaches can go past 52%: the passing pose
+      has to be reached first
+    twist about the bone's own segment (swing-twist of the change of each bone's rotation
+      relative to its parent's since the rest pose, about the head -> child-head segment):
+      where the truth carries it (the Fox's and CesiumMan's bones, whose glTF tails are off
+      their child; a KayKit bone's truth is fitted to its head and tail alone and has no
+      twist by construction) the clips keep it near zero in the limbs (mean |twist| 0.9-3.3
+      deg a drawing, the largest the roots and CesiumMan's arms, 15-25), the fits turn
+      them 20-97 deg (fox_run_f006's right paw 97; the KayKit arms up to 126). The
+      benchmark sees it only in those off-child tails: fox_run_f006's right forearm is 93
+      deg off by its tail, 2 by its child.
+      Untwisting the saved fits (each limb bone's twist removed, its children kept where
+      they are): clean 0.888 22.3/12.2 0.851 -> 0.888 22.0/11.8 0.846, success 0.48
+      kept, but the energy rises in every drawing (mage_throw 0.051 -> 0.378: the KayKit
+      parts are not round, their twist shows). A twist prior in the LM (lambda 0.01 per
+      rad^2, the exact derivative): clean 0.877 21.7/12.1 0.868 0.35 -- better angle
+      means in most failures (barbarian_pickup 39.6 -> 29.6, knight_use_item 32.7 ->
+      29.2), but 4 successes lost and none gained (knight_pickup 19.7 -> 31.4: another
+      search path)
+    arms put in front of the fitted torso (forward, forward-down, forward-up, down; one arm
+      or both), each refitted 25 iterations, at the saved fits: the energy falls below the
+      fit's in 4 of 5 arm failures (knight_throw 0.104 -> 0.071, mage_use_item 0.085 ->
+      0.059) and none passes (30.1, 34.8 deg); at 2 successes it rises. Another set of
+      wrong basins, lower than the fit's
+    what one evaluation costs (knight_hit at its fit, 1444 visible contour samples, 877
+      drawing samples): 3.7 ms, of which the z-buffer 1.15 (88 x 63 pixels, 3477
+      triangles), the two nearest-sample searches 1.0 with the tree build, skinning,
+      facing, contour edges and samples 0.45; a Jacobian 1.3 ms, the normal equations 1.7.
+      These are ~150 numpy calls on arrays of a few thousand: a humanoid fit makes ~1500
+      evaluations, so a 3x cut of the solve is not in faster evaluations
 """
 
 import argparse
