@@ -449,6 +449,19 @@ nothing below adopted, the solver is unchanged):
       facing, contour edges and samples 0.45; a Jacobian 1.3 ms, the normal equations 1.7.
       These are ~150 numpy calls on arrays of a few thousand: a humanoid fit makes ~1500
       evaluations, so a 3x cut of the solve is not in faster evaluations
+    a third list of starts, the bind pose leaning (pitch +40 / -25 deg about the view's x
+      axis, then yaw -40/0/40; skin-centred), fitted as its own funnel and taken when the
+      benchmark's fit ends at or above 0.06 and the third ends lower. Clean: 8 of 31
+      switch, PCK 0.888 -> 0.910, success 15 -> 16 (fox_walk_f014 and mage_use_item pass,
+      knight_death is lost at 0.062 against 0.064), barbarian_pickup 39.6 -> 23.4 deg,
+      mage_interact 55.9 -> 27.4. Held out (clean 18): 5 switch, PCK 0.869 -> 0.897, depth
+      0.878 -> 0.893, success 12 -> 11 (barbarian_hit_b, which passes at energy 0.131,
+      is taken over at 0.109 and 34.9 deg), knight_spawn_ground 54.3 -> 33.7. Perturbed
+      (every 2nd, 31): 8 switch, PCK 0.875 -> 0.886, depth 0.832 -> 0.884, success 11 ->
+      12. Gates of 0.08 and 0.1 give the same successes. Better poses where the fit is
+      lost, but one success more over 80 drawings, and a third funnel on about half of
+      them (+3-5 s of CPU each, after the first two: the solve's median would rise while
+      the bar is 2 s): not adopted (scratch code, /tmp)
 """
 
 import argparse
