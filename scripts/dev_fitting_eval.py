@@ -460,8 +460,9 @@ nothing below adopted, the solver is unchanged):
       (every 2nd, 31): 8 switch, PCK 0.875 -> 0.886, depth 0.832 -> 0.884, success 11 ->
       12. Gates of 0.08 and 0.1 give the same successes. Better poses where the fit is
       lost, but one success more over 80 drawings, and a third funnel on about half of
-      them (+3-5 s of CPU each, after the first two: the solve's median would rise while
-      the bar is 2 s): not adopted (scratch code, /tmp)
+      them (6 starts, not timed; the 3-start restart alone is ~4.5 s of CPU), which can
+      only start once the first two have ended: the solve's median would rise while the
+      bar is 2 s. Not adopted (scratch code, /tmp)
 """
 
 import argparse
