@@ -4,9 +4,10 @@ Runs ``dev_fitting_eval.py``'s fit (same arguments; one process, so that the res
 runs are seen too) and keeps every run's settled pose: each start's coarse run, the
 continued runs and the basin hops of both lists of starts. Then, per drawing, the §5
 metrics of every kept pose, and three success counts: the fit's returned pose, the
-lowest-energy kept pose, and the *oracle*, any kept pose that passes. When the oracle
-equals the fit's count, no rule that picks among the poses the search reaches (by energy
-or otherwise) can pass more drawings: the passing pose must first be reached.
+lowest-energy kept pose, and the *oracle*: a drawing where any kept pose, or the returned
+one, passes. When the oracle is the fit's count, no rule that picks among the poses the
+search reaches (by energy or otherwise) can pass more drawings: the passing pose must
+first be reached.
 
     .venv/bin/python scripts/dev_fit_oracle.py --pert clean --starts pipeline+bind \\
         --yaws=-40,0,40 --restart skin
@@ -27,11 +28,6 @@ import dev_fitting_eval  # noqa: E402
 from benchlib import metrics as bm  # noqa: E402
 from gesture3d_addon.core.fitting import fit as fitmod  # noqa: E402
 from gesture3d_addon.core.svg_reader import read_svg  # noqa: E402
-
-
-def passes(m) -> bool:
-    """The §5 success of one drawing's metrics."""
-    return m["pck05"] >= 0.9 and m["angle_mean"] <= 20
 
 
 def main():
@@ -81,10 +77,10 @@ def main():
             return bm.case_metrics(result_joints(sk, d, t, c["scale"]), c, parents, H)
         m_fit = metrics(d_fit, t_fit)
         ranked = sorted(((e, metrics(d, t)) for d, t, e in poses), key=lambda x: x[0])
-        ok = [i for i, (_, m) in enumerate(ranked) if passes(m)]
-        n_fit += passes(m_fit)
-        n_lowest += bool(ranked) and passes(ranked[0][1])
-        n_oracle += bool(ok) or passes(m_fit)
+        ok = [i for i, (_, m) in enumerate(ranked) if m["success"]]
+        n_fit += m_fit["success"]
+        n_lowest += bool(ranked) and ranked[0][1]["success"]
+        n_oracle += bool(ok) or m_fit["success"]
         e0, m0 = ranked[0]
         print(f"{name:36s} fit {m_fit['pck05']:.2f}/{m_fit['angle_mean']:5.1f}  {len(ranked):2d} kept, "
               f"lowest E {e0:.3f} {m0['pck05']:.2f}/{m0['angle_mean']:5.1f}  passing ranks {ok}")
