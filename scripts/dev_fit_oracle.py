@@ -81,9 +81,12 @@ def main():
         n_fit += m_fit["success"]
         n_lowest += bool(ranked) and ranked[0][1]["success"]
         n_oracle += bool(ok) or m_fit["success"]
-        e0, m0 = ranked[0]
+        lowest = "no pose kept"
+        if ranked:
+            e0, m0 = ranked[0]
+            lowest = f"lowest E {e0:.3f} {m0['pck05']:.2f}/{m0['angle_mean']:5.1f}"
         print(f"{name:36s} fit {m_fit['pck05']:.2f}/{m_fit['angle_mean']:5.1f}  {len(ranked):2d} kept, "
-              f"lowest E {e0:.3f} {m0['pck05']:.2f}/{m0['angle_mean']:5.1f}  passing ranks {ok}")
+              f"{lowest}  passing ranks {ok}")
     print(f"\n{len(per_case)} drawings pass: the fit {n_fit}, the lowest-energy kept pose "
           f"{n_lowest}, the oracle (any kept pose, or the fit's) {n_oracle}")
 
