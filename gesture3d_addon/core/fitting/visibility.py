@@ -33,28 +33,28 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
     qy = (p2[:, 1] - lo[1]) / pixel - 0.5
     vertex_depth = np.asarray(depth, float)
     i0, i1, i2 = triangles[:, 0], triangles[:, 1], triangles[:, 2]
-    ax, ay, bx_, by_, cx, cy = qx[i0], qy[i0], qx[i1], qy[i1], qx[i2], qy[i2]
-    e1x, e1y, e2x, e2y = bx_ - ax, by_ - ay, cx - ax, cy - ay
+    ax, ay, bx, by, cx, cy = qx[i0], qy[i0], qx[i1], qy[i1], qx[i2], qy[i2]   # the corners
+    e1x, e1y, e2x, e2y = bx - ax, by - ay, cx - ax, cy - ay
     den = e1x * e2y - e1y * e2x
     # each triangle's box of pixel centres: first (fx, fy), size (sx, sy)
-    fx = np.maximum(np.ceil(np.minimum(np.minimum(ax, bx_), cx) - 1e-9).astype(np.int64), 0)
-    fy = np.maximum(np.ceil(np.minimum(np.minimum(ay, by_), cy) - 1e-9).astype(np.int64), 0)
-    sx = np.minimum(np.floor(np.maximum(np.maximum(ax, bx_), cx) + 1e-9).astype(np.int64), w - 1) - fx + 1
-    sy = np.minimum(np.floor(np.maximum(np.maximum(ay, by_), cy) + 1e-9).astype(np.int64), h - 1) - fy + 1
+    fx = np.maximum(np.ceil(np.minimum(np.minimum(ax, bx), cx) - 1e-9).astype(np.int64), 0)
+    fy = np.maximum(np.ceil(np.minimum(np.minimum(ay, by), cy) - 1e-9).astype(np.int64), 0)
+    sx = np.minimum(np.floor(np.maximum(np.maximum(ax, bx), cx) + 1e-9).astype(np.int64), w - 1) - fx + 1
+    sy = np.minimum(np.floor(np.maximum(np.maximum(ay, by), cy) + 1e-9).astype(np.int64), h - 1) - fy + 1
     ok = (sx > 0) & (sy > 0) & (np.abs(den) > 1e-12)
     if not ok.any():
         return zb.reshape(h, w)
     tri = np.flatnonzero(ok)
     # barycentric coordinates β, γ and the depth as affine functions of the pixel centre
-    # (x, y), relative to the box's first centre: f = f0 + fx·dx + fy·dy
+    # (x, y), relative to the box's first centre: f = f0 + f_dx·dx + f_dy·dy (β: beta_dx, beta_dy)
     inv = 1.0 / den[tri]
     e1x, e1y, e2x, e2y = e1x[tri], e1y[tri], e2x[tri], e2y[tri]
     fx, fy, sx, sy = fx[tri], fy[tri], sx[tri], sy[tri]
     r0x, r0y = fx - ax[tri], fy - ay[tri]
-    bx, by = e2y * inv, -e2x * inv                           # β = (r × e2) / den
-    gx, gy = -e1y * inv, e1x * inv                           # γ = (e1 × r) / den
-    b0 = bx * r0x + by * r0y
-    g0 = gx * r0x + gy * r0y
+    beta_dx, beta_dy = e2y * inv, -e2x * inv                 # β = (r × e2) / den
+    gamma_dx, gamma_dy = -e1y * inv, e1x * inv               # γ = (e1 × r) / den
+    b0 = beta_dx * r0x + beta_dy * r0y
+    g0 = gamma_dx * r0x + gamma_dy * r0y
     z0 = vertex_depth[i0[tri]]
     dzb, dzg = vertex_depth[i1[tri]] - z0, vertex_depth[i2[tri]] - z0
     # every (triangle, pixel centre of its box) pair: k the triangle, (dx, dy) the centre
@@ -63,8 +63,8 @@ def depth_raster(p2: np.ndarray, depth: np.ndarray, triangles: np.ndarray, lo: n
     local = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
     dy, dx = np.divmod(local, sx[k])
     eps = -1e-9
-    beta = b0[k] + bx[k] * dx + by[k] * dy
-    gamma = g0[k] + gx[k] * dx + gy[k] * dy
+    beta = b0[k] + beta_dx[k] * dx + beta_dy[k] * dy
+    gamma = g0[k] + gamma_dx[k] * dx + gamma_dy[k] * dy
     sel = np.flatnonzero((beta >= eps) & (gamma >= eps) & (beta + gamma <= 1 - eps))
     if len(sel) == 0:
         return zb.reshape(h, w)
