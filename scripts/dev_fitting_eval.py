@@ -463,6 +463,45 @@ nothing below adopted, the solver is unchanged):
       them (6 starts, not timed; the 3-start restart alone is ~4.5 s of CPU), which can
       only start once the first two have ended: the solve's median would rise while the
       bar is 2 s. Not adopted (scratch code, /tmp)
+Measured 2026-12-17, session 15 (the clean 31; the saved fits are the benchmark's fit of
+session 13, 0.888 22.3/12.2 0.851 0.484; nothing below adopted, the solver is unchanged):
+
+    twist removed where the outline does not show it: each limb bone that carries one
+      joint has its twist (relative to its parent since the rest pose, about its rest
+      segment) removed, or half of it, greedily, kept when the checked energy rises less
+      than tol: tol 0.001 0.889 22.0/11.6 0.843 0.484; 0.003 0.893 22.0/11.6 0.840
+      0.484; 0.01 0.887 22.1/12.4 0.846 0.484. fox_run_f006 32.6 -> 27.1 deg, still out
+    the Fox's leaf bones (paws, toes, head, tail tip) put back at their rest bend to the
+      parent, one at a time: the energy rises and the bone gets worse (fox_run_f006's
+      right paw 55 -> 97 deg): the clips bend the paws, the fit's are not the failure
+    the matcher's limbs with a refit: in 9 of the 16 failures the matcher's 2D joint is
+      within 0.05 H where the fit's is not (barbarian_interact wrist.r 0.14 against 0.03 H,
+      mage_interact foot.l 0.21 / 0.02, mage_spawn_air wrist.l 0.12 / 0.04, knight_use_item
+      wrist.r 0.15 / 0.08). Each limb chain of the saved fit given the world directions of
+      the pipeline start's limb (the matcher and the 3D solve, before any limb search) and
+      its depth flip, each refitted 10 LM iterations at search_sigma, kept when lower, then
+      40 iterations: the energy falls in 24 of 31 (knight_throw 0.104 -> 0.058,
+      mage_use_item 0.085 -> 0.052 at 22.1 deg, barbarian_interact 0.117 -> 0.092 with
+      PCK 0.71 -> 0.90 at 30.2 deg), but 0.889 22.3/11.7 0.824 0.484: no success gained or
+      lost, depth order down. mage_hit goes 4.0 -> 8.8 deg at a lower energy (0.0457 ->
+      0.0445): near the truth the energy does not tell 4 from 9 deg, and far from it the
+      matcher's limbs are one more set of lower wrong basins
+    the matcher's joints as a term of the LM (not of the energy that ranks and checks):
+      each posing joint's projection pulled toward the pipeline start's, Geman-McClure at
+      0.03 H (a joint the matcher put far away pulls little), weight w over the mean of the
+      joints, its exact Jacobian (the samples' one at the joints); the benchmark's fit with
+      it, from the same starts: w 0.05 clean 0.885 24.1/13.9 0.846 0.32; w 0.2 0.849
+      26.5/16.8 0.832 0.29 (from 0.888 22.3/12.2 0.851 0.48). Where the matcher is wrong
+      (PCK@0.05 0.44 over the 93) its pull costs more than it gives where it is right
+    the 2 s frontier (this script's fit time is wall on 2 cores, the restart on the forked
+      child; the solve adds the matcher, ~0.9 s): --yaws=0 (one bind start per list) and
+      hop_rounds=1: clean 0.757 35.5/22.1 0.788 0.19, fit median 3.09 s (p90 3.56);
+      also search='replace', keep_starts=2: 0.738 37.7/25.6 0.763 0.19, 2.36 s. Both are
+      still above 2 s with the matcher, and the success rate is 0.48 -> 0.19
+    the model's KD-tree built unbalanced (cKDTree balanced_tree=False, compact_nodes=False):
+      the drawing -> model search 0.67 -> 0.53 ms at knight_hit's fit, the same picks,
+      about 4% of an evaluation; the drawing's tree built so changes picks (7 duplicate
+      drawing samples): not worth a change of the benchmark's numbers
 """
 
 import argparse
