@@ -474,10 +474,10 @@ session 13, 0.888 22.3/12.2 0.851 0.484; nothing below adopted, the solver is un
     the Fox's leaf bones (paws, toes, head, tail tip) put back at their rest bend to the
       parent, one at a time: the energy rises and the bone gets worse (fox_run_f006's
       right paw 55 -> 97 deg): the clips bend the paws, the fit's are not the failure
-    the matcher's limbs with a refit: in 9 of the 16 failures the matcher's 2D joint is
-      within 0.05 H where the fit's is not (barbarian_interact wrist.r 0.14 against 0.03 H,
-      mage_interact foot.l 0.21 / 0.02, mage_spawn_air wrist.l 0.12 / 0.04, knight_use_item
-      wrist.r 0.15 / 0.08). Each limb chain of the saved fit given the world directions of
+    the matcher's limbs with a refit: in 10 of the 16 failures some joint of the paper's
+      pipeline (`gesture3d` in benchmarks/results.json) is within 0.05 H where the fit's is
+      not (barbarian_interact wrist.r 0.14 against 0.03 H, mage_interact foot.l 0.21 /
+      0.02, mage_spawn_air wrist.l 0.12 / 0.04, knight_throw lowerarm.l 0.06 / 0.03). Each limb chain of the saved fit given the world directions of
       the pipeline start's limb (the matcher and the 3D solve, before any limb search) and
       its depth flip, each refitted 10 LM iterations at search_sigma, kept when lower, then
       40 iterations: the energy falls in 24 of 31 (knight_throw 0.104 -> 0.058,
