@@ -37,9 +37,16 @@ def load_character(path):
     return sk, g
 
 
-def cases(pert=None, filt=""):
+def _set_dir(case_set):
+    """The folder of a case set: ``benchmark`` (benchmarks/) or ``holdout`` (benchmarks/holdout/)."""
+    if case_set not in ("benchmark", "holdout"):
+        raise ValueError(f"unknown case set {case_set!r}: benchmark or holdout")
+    return os.path.join(ROOT, "benchmarks") if case_set == "benchmark" else os.path.join(ROOT, "benchmarks/holdout")
+
+
+def cases(pert=None, filt="", case_set="benchmark"):
     out = []
-    for case in sorted(glob.glob(os.path.join(ROOT, "benchmarks/cases/*.json"))):
+    for case in sorted(glob.glob(os.path.join(_set_dir(case_set), "cases/*.json"))):
         c = json.load(open(case))
         if pert == "clean" and c["perturbation"] != "clean":
             continue
@@ -53,8 +60,8 @@ def cases(pert=None, filt=""):
     return out
 
 
-def manifest():
-    return json.load(open(os.path.join(ROOT, "benchmarks/manifest.json")))
+def manifest(case_set="benchmark"):
+    return json.load(open(os.path.join(_set_dir(case_set), "manifest.json")))
 
 
 def result_joints(sk, deltas, t, scale, offset=(0.0, 0.0)):

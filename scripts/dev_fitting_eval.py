@@ -569,6 +569,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--pert", default="clean")
     ap.add_argument("--filter", default="")
+    ap.add_argument("--set", default="benchmark", choices=("benchmark", "holdout"),
+                    help="the benchmark's cases or the held-out ones (a check, never a tuning target)")
     ap.add_argument("--starts", default="pipeline+alts+bind")
     ap.add_argument("--opt", default="")
     ap.add_argument("--json", default="")
@@ -577,16 +579,17 @@ def main():
                     help="how the bind starts are placed on the drawing (bind_starts)")
     ap.add_argument("--restart", default="", choices=("", "skin", "joints"),
                     help="a second fit from the bind poses centred this way (the pipeline: skin)")
+    ap.add_argument("--restart-yaws", default="", help="the restart's bind yaws (default: --yaws)")
     ap.add_argument("--every", type=int, default=1, help="take every n-th case")
     ap.add_argument("--first", type=int, default=0, help="... starting from this one")
     ap.add_argument("--save", default="", help="pickle every fit (deltas, t, joints) to this folder")
     ap.add_argument("-v", action="store_true")
     a = ap.parse_args()
     opts = FitOptions(**eval(f"dict({a.opt})"))
-    man = manifest()
+    man = manifest(a.set)
     rows0, rows1, per_char = [], [], {}
     times = []
-    case_list = cases(None if a.pert == "all" else a.pert, a.filter)[a.first::a.every]
+    case_list = cases(None if a.pert == "all" else a.pert, a.filter, a.set)[a.first::a.every]
     for case in case_list:
         c = json.load(open(case))
         name = os.path.basename(case)[:-5]
@@ -614,7 +617,8 @@ def main():
             init = init or bs[len(bs) // 2]
         m0 = bm.case_metrics(result_joints(sk, init[0], init[1], s), c, parents, H)
         t = time.perf_counter()
-        restarts = [bind_starts(sk, g, drawing, s, [float(y) for y in a.yaws.split(",")],
+        restart_yaws = a.restart_yaws or a.yaws
+        restarts = [bind_starts(sk, g, drawing, s, [float(y) for y in restart_yaws.split(",")],
                                 a.restart)] if a.restart else []
         fr = fit_pose_to_drawing(sk, g, drawing, s, starts, options=opts, restarts=restarts)
         dt = time.perf_counter() - t

@@ -40,6 +40,18 @@ FIT_BIND_YAWS_DEG = (-40.0, 0.0, 40.0)
 #: from the bind poses centred by their skin's box (when the first run ends at or above
 #: ``FitOptions.restart_energy``, by default always); the lower energy wins. False: one run.
 FIT_SKIN_CENTRED_RESTART = True
+#: Root yaws (degrees) of the restart's bind poses: the first list's turned by -10°, so the
+#: two funnels start from different turns as well as placements. With the first list's
+#: own yaws the restart often ended in the same basin. Clean dev eval, benchmark 31 /
+#: held out 18 (success, angle median):
+#:
+#:   (-40, 0, 40) 15/31 12.2° / 12/18 9.4°;   (-50, -10, 30) 17/31 11.8° / 12/18 8.9°;
+#:   (-30, 10, 50) 17/31 11.5° / 11/18 8.6°;  (-60, -20, 20, 60) 17/31 11.6° / 12/18 8.0°
+#:
+#: The four-yaw list costs a fourth start on the child. These differences are a case or two,
+#: within the search's spread, but the median improves in every one; the held-out
+#: drawings were measured for all four, so they are no independent check of this choice.
+FIT_RESTART_YAWS_DEG = (-50.0, -10.0, 30.0)
 #: The last this many of the bind starts are searched by the fit's child process while the
 #: matcher runs here (the others, after the matcher, here: the two processes then finish
 #: at about the same time on 2 cores).
@@ -228,7 +240,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
     if fit and len(skeleton.triangles):
         from .fitting import FitAhead, bind_starts
         fit_bind = bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG)
-        fit_restarts = [bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_BIND_YAWS_DEG,
+        fit_restarts = [bind_starts(skeleton, graph, drawing, s, yaws_deg=FIT_RESTART_YAWS_DEG,
                                     centre="skin")] if FIT_SKIN_CENTRED_RESTART else []
         # the fit's work that needs no matcher (the bind poses' limb search, the restart)
         # starts now on the other core (fitting.workers), the same results as after it
