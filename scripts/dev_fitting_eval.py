@@ -502,6 +502,40 @@ session 13, 0.888 22.3/12.2 0.851 0.484; nothing below adopted, the solver is un
       the drawing -> model search 0.67 -> 0.53 ms at knight_hit's fit, the same picks,
       about 4% of an evaluation; the drawing's tree built so changes picks (7 duplicate
       drawing samples): not worth a change of the benchmark's numbers
+Measured 2026-12-17, session 16 (the clean 31 unless noted; baseline, the benchmark's fit
+re-run here: 0.888 22.3/12.2 0.851 0.48, fit median 6.22 s):
+
+    option sweeps, each one changed: sample_step=0.015 0.871 24.6/14.1 0.832 0.32 at 5.87 s
+      (no faster: the model samples are about one per contour edge, 1343 -> 1291 at
+      knight_hit, and the evaluation's time is in the z-buffer and the nearest-sample
+      searches); coarse_visibility=True 0.881 22.8/12.5 0.829 0.39; search_sigma=0.05 0.855
+      23.2/12.2 0.851 0.39; search_sigma=0.02 0.865 24.2/13.4 0.840 0.42; tangent_weight=0.5
+      0.846 25.7/14.8 0.846 0.26: none adopted
+    one evaluation at knight_hit's pipeline start (1343 visible model samples, 877 drawing
+      samples, 3514 occluding triangles on 89 x 52 pixels), ms: occlusion map 1.42 (the
+      (triangle, pixel) pairs 0.61, per-triangle set-up 0.20, barycentric coefficients 0.11,
+      minimum.at 0.13, maximum filter 0.04), the two nearest-sample searches 1.90 (k=1
+      queries 0.35 / 0.50, the k=6 re-queries of the 186 / 288 incompatible picks 0.16 /
+      0.23), the model's KD-tree 0.30, the rest 1.2. The normal equations on the non-zero
+      Jacobian columns only (Ju's x-rotation and Jv's z-rotation columns are zero): 1.12 ->
+      0.73 ms, but not to the bit (8.5e-14 in A: BLAS sums in another order) and ~2% of a
+      fit: not done
+    the two processes of a solve (the restart on the child): the parent asks for the
+      restart's result at the end of its own fit and waits 0-0.9 s (knight_hit 0.87,
+      cesiumman f010 0.16, mage_throw and barbarian_throw 0): the lists are about balanced
+    the restart's bind yaws (--restart-yaws; until now the first list's -40/0/40):
+        -40,0,40 (baseline)  0.888 22.3/12.2 0.851 0.48   held out 0.869 22.3/9.4 0.878 0.67
+        -50,-10,30           0.881 23.7/11.8 0.840 0.55            0.888 20.1/8.9 0.898 0.67
+        -30,10,50            0.898 20.9/11.5 0.876 0.55            0.874 23.7/8.6 0.848 0.61
+        -60,-20,20,60        0.888 22.7/11.6 0.860 0.55            0.866 19.6/8.0 0.893 0.67
+        -20,20               0.865 24.0/11.5 0.829 0.45
+      fit medians 6.36 / 6.29 / 7.00 / 5.89 s (held out: baseline 4.94, 5.79 / 5.04 / 6.17).
+      With the same yaws the two funnels often end in one basin; turned apart they reach
+      more. -50,-10,30 moved 8 clean cases by a success or > 5 deg (cesiumman f045, fox_survey_f033, fox_walk_f014
+      pass; knight_death is lost; fox_run_f006/f017 and knight_hit worse, mage_interact
+      better). Adopted (pipeline.FIT_RESTART_YAWS_DEG): no extra start, not worse on any
+      held-out metric. The held-out set was measured for all four lists, so it is no
+      independent check of the choice among them
 """
 
 import argparse

@@ -28,8 +28,8 @@ from .skeleton import JointGraph, Skeleton, build_joint_graph
 #: Methods the pipeline knows. ``gesture3d`` is the paper's method (§5–7: the 2D matcher,
 #: then the 3D depth solve); ``gesture3d_fit`` adds a last stage beyond the paper, fitting
 #: the skinned mesh's visible contours to the drawing (core/fitting) from the matcher's
-#: best solution and a few turned bind poses, and once more from differently placed bind
-#: poses — slower, more accurate (BENCHMARKS.md); ``bind``
+#: best solution and a few turned bind poses, and once more from differently placed and
+#: turned bind poses — slower, more accurate (BENCHMARKS.md); ``bind``
 #: is the named baseline: the bind pose scaled and placed on the drawing's bounding box.
 METHODS = ("gesture3d_fit", "gesture3d", "bind")
 DEFAULT_METHOD = "gesture3d_fit"
