@@ -10,7 +10,7 @@ search reaches (by energy or otherwise) can pass more drawings: the passing pose
 first be reached.
 
     .venv/bin/python scripts/dev_fit_oracle.py --pert clean --starts pipeline+bind \\
-        --yaws=-40,0,40 --restart skin
+        --yaws=-40,0,40 --restart skin --restart-yaws=-50,-10,30
 
 Kept poses are those before the last steps (stub bones and undrawn limbs put back),
 which the returned pose has had; ``--keep DIR`` also pickles them per drawing.

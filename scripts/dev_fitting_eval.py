@@ -6,6 +6,10 @@ pose at a few root yaws. Reports the §5 metrics of the initial pose and of the 
 
     .venv/bin/python scripts/dev_fitting_eval.py [--pert clean|perturbed|all] [--filter knight]
         [--starts pipeline|pipeline+alts|pipeline+bind|bind|truth] [--opt "k=v,..."] [-v]
+        [--set benchmark|holdout] [--restart skin --restart-yaws=-50,-10,30]
+
+The benchmark's fit: --starts pipeline+bind --yaws=-40,0,40 --restart skin
+--restart-yaws=-50,-10,30 (pipeline.FIT_BIND_YAWS_DEG, FIT_RESTART_YAWS_DEG).
 
 Pipeline results are cached in /tmp/g3d_fitting_cache (delete to recompute).
 
@@ -536,6 +540,17 @@ re-run here: 0.888 22.3/12.2 0.851 0.48, fit median 6.22 s):
       better). Adopted (pipeline.FIT_RESTART_YAWS_DEG): no extra start, not worse on any
       held-out metric. The held-out set was measured for all four lists, so it is no
       independent check of the choice among them
+    `make benchmark` at 9b660e0 (the adopted list): clean 0.881 23.7/11.8 0.840 0.55 (as
+      above), perturbed PCK 0.808 -> 0.798, success 17/62 kept; `make benchmark-holdout`:
+      all 54 PCK 0.804 -> 0.822, angle median 13.6 -> 12.4, success 18 -> 22, perturbed
+      PCK 0.771 -> 0.788. Solve median all 93 5.71 s (233649d) -> 7.03 s; the benchmark on
+      the clean 31 at cba77cc and at 9b660e0, one after the other, twice: 6.22 / 6.98 s
+      against 7.17 / 6.84 s, per-drawing ratio median 1.07 -- the change costs ~7% (the
+      restart's funnel from these turns takes a little longer), the rest is the machine's
+      hour (the same commit's two runs differ by 12%)
+    the oracle (scripts/dev_fit_oracle.py --restart-yaws=-50,-10,30): the fit passes 17, the
+      lowest-energy kept pose 16, the oracle 17 of 31 -- the search reaches a passing pose
+      for one drawing more than before (16), and the fit returns it for every such drawing
 """
 
 import argparse
