@@ -551,6 +551,9 @@ re-run here: 0.888 22.3/12.2 0.851 0.48, fit median 6.22 s):
     the oracle (scripts/dev_fit_oracle.py --restart-yaws=-50,-10,30): the fit passes 17, the
       lowest-energy kept pose 16, the oracle 17 of 31 -- the search reaches a passing pose
       for one drawing more than before (16), and the fit returns it for every such drawing
+    three funnels (the first list and two restarts, --restart-yaws="-50,-10,30;-30,10,50",
+      the child fitting both one after the other): 0.905 20.7/11.1 0.868 0.55, fit median
+      10.47 s -- better poses, no more successes (17): not adopted
 """
 
 import argparse
@@ -628,7 +631,9 @@ def main():
                     help="how the bind starts are placed on the drawing (bind_starts)")
     ap.add_argument("--restart", default="", choices=("", "skin", "joints"),
                     help="a second fit from the bind poses centred this way (the pipeline: skin)")
-    ap.add_argument("--restart-yaws", default="", help="the restart's bind yaws (default: --yaws)")
+    ap.add_argument("--restart-yaws", default="",
+                    help="the restart's bind yaws (default: --yaws); ';' between lists runs "
+                         "one restart per list")
     ap.add_argument("--every", type=int, default=1, help="take every n-th case")
     ap.add_argument("--first", type=int, default=0, help="... starting from this one")
     ap.add_argument("--save", default="", help="pickle every fit (deltas, t, joints) to this folder")
@@ -667,8 +672,8 @@ def main():
         m0 = bm.case_metrics(result_joints(sk, init[0], init[1], s), c, parents, H)
         t = time.perf_counter()
         restart_yaws = a.restart_yaws or a.yaws
-        restarts = [bind_starts(sk, g, drawing, s, [float(y) for y in restart_yaws.split(",")],
-                                a.restart)] if a.restart else []
+        restarts = [bind_starts(sk, g, drawing, s, [float(y) for y in ys.split(",")], a.restart)
+                    for ys in restart_yaws.split(";")] if a.restart else []
         fr = fit_pose_to_drawing(sk, g, drawing, s, starts, options=opts, restarts=restarts)
         dt = time.perf_counter() - t
         times.append(dt)
