@@ -22,7 +22,7 @@ import sys
 
 os.environ["GESTURE3D_FIT_WORKERS"] = "1"
 
-from dev_fitting_common import load_character, manifest, result_joints  # noqa: E402
+from dev_fitting_common import load_character, result_joints  # noqa: E402
 
 import dev_fitting_eval  # noqa: E402
 from benchlib import metrics as bm  # noqa: E402
@@ -37,7 +37,7 @@ def main():
         i = argv.index("--keep")
         keep_dir = argv[i + 1]
         del argv[i:i + 2]
-    kept, per_case = [], {}
+    kept, per_case, case_files = [], {}, {}
     settle = fitmod._Run.settle
 
     def settle_and_keep(run):
@@ -52,6 +52,7 @@ def main():
         result = fit(sk, graph, drawing, scale, starts, **kw)
         name = os.path.splitext(os.path.basename(drawing.source))[0]
         per_case[name] = (list(kept), (result.deltas, result.root_translation))
+        case_files[name] = os.path.splitext(drawing.source)[0] + ".json"
         if keep_dir:
             os.makedirs(keep_dir, exist_ok=True)
             with open(os.path.join(keep_dir, name + ".pkl"), "wb") as fh:
@@ -61,13 +62,16 @@ def main():
     sys.argv = [sys.argv[0]] + argv
     dev_fitting_eval.main()
 
-    man = manifest()
+    # every case of a run is of one set (benchmarks/ or, with --set holdout,
+    # benchmarks/holdout/): its manifest stands beside its cases/ folder
+    cases_dir = os.path.dirname(next(iter(case_files.values()), ""))
+    man = json.load(open(os.path.join(os.path.dirname(cases_dir), "manifest.json")))
     n_fit = n_lowest = n_oracle = 0
     print("\nper drawing: the fit's pose, the lowest-energy kept pose, the energy ranks of the "
           "kept poses that pass")
     for name in sorted(per_case):
         poses, (d_fit, t_fit) = per_case[name]
-        case = os.path.join(dev_fitting_eval.ROOT, "benchmarks", "cases", name + ".json")
+        case = case_files[name]
         c = json.load(open(case))
         sk, _ = load_character(os.path.normpath(os.path.join(os.path.dirname(case), c["character"])))
         parents = man["characters"][name.split("_")[0]]["parents"]
