@@ -554,6 +554,44 @@ re-run here: 0.888 22.3/12.2 0.851 0.48, fit median 6.22 s):
     three funnels (the first list and two restarts, --restart-yaws="-50,-10,30;-30,10,50",
       the child fitting both one after the other): 0.905 20.7/11.1 0.868 0.55, fit median
       10.47 s -- better poses, no more successes (17): not adopted
+Measured 2026-12-17, session 17 (the clean 31; baseline the benchmark's fit, re-run here
+with --save: 0.881 23.7/11.8 0.840 0.55, fit median 6.92 s):
+
+    random basin hopping at the saved fits of the 14 failures (scratch, /tmp): a kick turns
+      one limb chain (first bone 45-180 deg about a random axis, second 0-90) or, one time
+      in seven, the whole figure (20-60 deg), then 15 LM iterations at search_sigma, kept
+      when the checked energy falls; then 20 iterations. 30 kicks: the energy falls in 12
+      of 14 (mage_interact 0.127 -> 0.063, mage_use_item 0.079 -> 0.051), no drawing
+      passes, mage_use_item 18.8 -> 33.6 deg. 100 kicks (~30 s a drawing): energy down in
+      13 of 14, still none passes; the fits from the truth (40 iterations) sit at
+      0.034-0.074 for the KayKit drawings and 0.015 for the Fox runs. Many wrong basins lie
+      between the fits' energies and the truth's, and a blind search finds them first
+    the energy's floor at the fits from the truth (knight_hit, mage_use_item,
+      knight_use_item, barbarian_interact, knight_throw, mage_hit): model -> drawing
+      0.028-0.045, drawing -> model 0.004-0.008. Visible model contour in pieces under 1% /
+      3% of H (what the benchmark drops from its drawings) carries 0.000-0.004 of it; most
+      is samples at 0.007-0.02 H from the strokes (Geman-McClure 0.1-0.5, 7-13% of the
+      weight): small offsets all over the outline, not hidden parts rewarded. At the
+      failed fits the excess is in drawing -> model (0.015-0.050): drawn strokes the pose
+      leaves unexplained, in the KayKit failures the balls of the hands drawn in front of
+      the body
+    stroke targets (targets.py, FitOptions.hop_stroke_targets; a basin-hop move before the
+      paired limb search): the drawing samples unexplained at sigma_eval (Geman-McClure >
+      0.5) grouped by proximity (1.6 sample steps), the 2 largest groups of >= 5 samples;
+      each limb's end (the vertices bound past its second bone) put on a group's line of
+      sight by a two-bone IK, 5 depths x 4 elbow/knee swivels, the 2 best by the energy
+      refitted 10 iterations at search_sigma, the lowest kept when lower. Offline at the
+      saved fits (2 rounds, then 40 iterations): knight_hit passes (37.6 -> 18.8 deg), no
+      success lost, 0.4-21 s a drawing. In the fit (2 groups): clean 0.902 21.4/10.7 0.871
+      0.55, fit median 8.39 s (p90 19.0 s; the first four drawings shared the box with
+      another run) -- mage_pickup passes (34.6 -> 16.3 deg), knight_pickup is lost (19.7 ->
+      22.7, another hop path), barbarian_pickup 39.6 -> 27.2, knight_throw 41.2 -> 22.6,
+      knight_death 37.9 -> 24.4, fox_run_f022 28.7 -> 36.1. Better poses on every metric,
+      the same 17 successes, ~20% more time. Held out (clean 18, --set holdout, baseline
+      session 16's 0.888 20.1/8.9 0.898 0.67 at 5.79 s): 0.917 20.5/8.9 0.898 0.72 (13 of
+      18), fit median 7.58 s. Kept as an option, off by default: the benchmark's success
+      does not move and the solve is already over its time bar; adopting it needs a
+      re-run of both sets
 """
 
 import argparse

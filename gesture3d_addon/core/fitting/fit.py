@@ -99,6 +99,19 @@ class FitOptions:
                                         # or not: each bone's depth sign on its own
     hop_pair_search: int = 4            # basin hop: left/right limbs searched together, this many
                                         # proposals each (0: off; search.search_limb_pairs)
+    hop_stroke_targets: int = 0         # basin hop: each limb's end put on the largest groups of
+                                        # drawing samples the pose leaves unexplained, this many
+                                        # groups (0: off; targets.py). 2 on the clean 31: PCK
+                                        # 0.881 -> 0.902, angle mean 23.7 -> 21.4, depth 0.840 ->
+                                        # 0.871, success 17 -> 17, fit median 6.9 -> 8.4 s; held
+                                        # out (18): PCK 0.888 -> 0.917, success 12 -> 13, fit
+                                        # median 5.8 -> 7.6 s. Off while the solve is over its
+                                        # time bar ...
+    target_cost: float = 0.5            # ... a sample is unexplained above this Geman–McClure cost
+                                        # (drawing → model, at sigma_eval)
+    target_min_samples: int = 5         # ... a group has at least this many samples
+    target_refits: int = 2              # ... the best poses per (group, limb) by the energy ...
+    target_iterations: int = 10         # ... refitted this many LM iterations before the check
     stub_tolerance: float = 0.01        # last step: a limb's stub bones (KayKit wrists and hands,
                                         # hinges.stub_slots) go back to their rest bend when the
                                         # energy rises less than this (negative: off)
@@ -922,6 +935,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
                 for i in flip_at:
                     flips = hinge_flips(model, skeleton, d, problem.hinges, i)
                     (d, t), e_cur = least_energy([(d, t)] + [(f, t) for f in flips], energy, e_cur)
+            if opts.hop_stroke_targets > 0 and energy is not None:
+                d, t, e_cur = _stroke_target_move(problem, d, t, e_cur, chains, energy, opts)
             if opts.hop_pair_search > 0 and energy is not None:
                 # left and right limbs searched together: either may take the strokes
                 # the other covers now
@@ -982,6 +997,46 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
     timings = {"total": t4 - t0, "prepare": t1 - t0, "search": t_search - t1,
                "coarse": t2 - t_search, "fine": t3 - t2, "hop": t_hop - t3}
     return FitResult(final_d, br.t, joints, float(final_e), per_start, timings, best)
+
+
+def _stroke_target_move(problem: _Problem, deltas, t, e_cur, chains, energy, opts: FitOptions):
+    """``(deltas, t, energy)``: the basin hop's stroke-target move (:mod:`.targets`). For
+    each of the ``hop_stroke_targets`` largest groups of drawing samples that the pose
+    leaves unexplained, and each limb chain, the chain's end is put on the group
+    (:func:`.targets.limb_end_poses`); the ``target_refits`` of least ``energy`` per
+    (group, chain) get ``target_iterations`` LM iterations at ``search_sigma``, and the
+    lowest refitted pose replaces the current one when its ``energy`` is lower.
+    ``e_cur``: the current pose's ``energy`` (None: computed here)."""
+    from .targets import limb_end_poses, unexplained_clusters
+
+    if e_cur is None:
+        e_cur = energy(deltas, t)
+    ev = problem.evaluate(deltas, t, visibility=opts.visibility)
+    if ev is None:
+        return deltas, t, e_cur
+    _, _, rn, rt = ev["dm"]
+    x2 = (rn ** 2 + rt ** 2) / opts.sigma_eval ** 2
+    targets = unexplained_clusters(problem.q, x2 / (1 + x2), 1.6 * problem.step,
+                                   opts.target_cost, opts.target_min_samples,
+                                   opts.hop_stroke_targets)
+    best = None
+    for target in targets:
+        for ch in chains:
+            poses = limb_end_poses(problem.m, problem.sk, deltas, t, problem.s, ch, target)
+            if not poses:
+                continue
+            values = [energy(p, t) for p in poses]
+            for i in np.argsort(values, kind="stable")[:opts.target_refits]:
+                run = _Run(problem, poses[i], t)
+                run.sigma = opts.search_sigma
+                run.set_visibility(opts.visibility)
+                run.iterate(opts.target_iterations)
+                e = energy(run.d, run.t)
+                if e < e_cur - 1e-9 and (best is None or e < best[0]):
+                    best = (e, run.d, run.t)
+    if best is None:
+        return deltas, t, e_cur
+    return best[1], best[2], best[0]
 
 
 def _straighten_stubs(problem: _Problem, deltas, t, e_best):
