@@ -36,6 +36,21 @@ def knight(clean_scene):
 
 
 @pytest.fixture(scope="module")
+def knight_rig():
+    """The KayKit Knight read from a scene that is cleared again after:
+    ``(skeleton, joint graph, skin model)``, shared by a test module."""
+    import bpy
+    from gesture3d_addon.blender.character import find_armature, import_character, skeleton_from_armature
+    from gesture3d_addon.core.fitting import build_skin_model
+    from gesture3d_addon.core.skeleton import build_joint_graph
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    sk = skeleton_from_armature(find_armature(import_character(KNIGHT)))
+    g = build_joint_graph(sk)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return sk, g, build_skin_model(sk)
+
+
+@pytest.fixture(scope="module")
 def registered_addon():
     """The add-on registered (its classes, ``scene.gesture3d``) for a test module."""
     import bpy

@@ -1,8 +1,6 @@
 """The basin hop's stroke-target move (core/fitting/targets.py)."""
 import numpy as np
-import pytest
 
-from conftest import KNIGHT
 from gesture3d_addon.core.fitting import FitOptions, fit as F
 from gesture3d_addon.core.fitting.mesh import project, render_contour_drawing, skin, slot_transforms
 from gesture3d_addon.core.fitting.search import limb_chains
@@ -28,25 +26,13 @@ def test_unexplained_clusters_are_the_large_groups_of_costly_samples_largest_fir
     assert unexplained_clusters(pts, np.zeros(len(pts)), 1.5).shape == (0, 2)
 
 
-@pytest.fixture(scope="module")
-def knight():
-    import bpy
-    from gesture3d_addon.blender.character import find_armature, import_character, skeleton_from_armature
-    from gesture3d_addon.core.skeleton import build_joint_graph
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    sk = skeleton_from_armature(find_armature(import_character(KNIGHT)))
-    g = build_joint_graph(sk)
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    return sk, g, F.skin_model_for(sk)
-
-
 def _arm_chain(model, sk, name):
     b = sk.index(name)
     return next(ch for ch in limb_chains(model)[0] if model.posing_bones[ch[0]] == b)
 
 
-def test_limb_end_poses_put_the_hand_on_the_target_and_keep_the_rest(knight):
-    sk, g, model = knight
+def test_limb_end_poses_put_the_hand_on_the_target_and_keep_the_rest(knight_rig):
+    sk, g, model = knight_rig
     scale = 0.005
     d = np.tile(np.eye(3), (sk.n_bones, 1, 1))
     t = np.zeros(3)
@@ -86,11 +72,11 @@ def _ancestors(sk, b):
     return out
 
 
-def test_stroke_target_move_brings_a_hidden_arm_onto_its_drawn_hand(knight):
+def test_stroke_target_move_brings_a_hidden_arm_onto_its_drawn_hand(knight_rig):
     """The drawing has the right hand in front of the chest; the pose has that arm turned
     away behind the body. The move finds the drawn hand and lowers the energy, and the
     refit hand lands on it."""
-    sk, g, model = knight
+    sk, g, model = knight_rig
     scale = 0.005
     ua = sk.index("upperarm.r")
     below = [b for b in range(sk.n_bones) if b == ua or ua in _ancestors(sk, b)]

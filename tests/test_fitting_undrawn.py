@@ -1,28 +1,14 @@
 """Limbs the drawing leaves out go back to their bind bend (core/fitting/undrawn.py)."""
 import numpy as np
-import pytest
 from scipy.spatial import cKDTree
 
-from conftest import KNIGHT
 from gesture3d_addon.core.drawing import Drawing
-from gesture3d_addon.core.fitting import FitOptions, build_skin_model, fit_pose_to_drawing, skin, slot_transforms
+from gesture3d_addon.core.fitting import FitOptions, fit_pose_to_drawing, skin, slot_transforms
 from gesture3d_addon.core.fitting.fit import _Problem
 from gesture3d_addon.core.fitting.mesh import project, render_contour_drawing
 from gesture3d_addon.core.fitting.undrawn import part_slots, restore_undrawn_limbs
 from gesture3d_addon.core.kinematics import joint_positions, propagate_deltas
 from gesture3d_addon.core.rotations import axis_angle_to_matrix
-
-
-@pytest.fixture(scope="module")
-def knight():
-    import bpy
-    from gesture3d_addon.blender.character import find_armature, import_character, skeleton_from_armature
-    from gesture3d_addon.core.skeleton import build_joint_graph
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    sk = skeleton_from_armature(find_armature(import_character(KNIGHT)))
-    g = build_joint_graph(sk)
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    return sk, g, build_skin_model(sk)
 
 
 SCALE = 0.005
@@ -76,11 +62,11 @@ def _foot_error(sk, g, deltas, truth, H):
     return float(err[feet].max())
 
 
-def test_legs_left_out_of_the_drawing_come_back_to_their_bind_bend(knight):
+def test_legs_left_out_of_the_drawing_come_back_to_their_bind_bend(knight_rig):
     """The drawing shows the Knight in its bind pose without legs; a pose with both legs
     folded up (explaining no strokes) gets them back hanging as in the bind pose, at the
     cost of some outline on empty paper, and FitResult.undrawn says where."""
-    sk, g, model = knight
+    sk, g, model = knight_rig
     bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
     legs = _leg_slots(sk, model)
     drawing = _without(sk, model, bind, render_contour_drawing(sk, bind, np.zeros(3), SCALE), legs)
@@ -103,11 +89,11 @@ def test_legs_left_out_of_the_drawing_come_back_to_their_bind_bend(knight):
     assert kept.undrawn == [] and _foot_error(sk, g, kept.deltas, bind, H) > 0.1
 
 
-def test_drawn_limbs_and_costly_guesses_are_left_alone(knight):
+def test_drawn_limbs_and_costly_guesses_are_left_alone(knight_rig):
     """Legs that are drawn (bent at the knee) explain their strokes and stay as posed; and
     with no energy rise allowed the undrawn legs are not put back either (the guess adds
     outline on empty paper)."""
-    sk, g, model = knight
+    sk, g, model = knight_rig
     bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
     bent = _turned_below(sk, bind, ("lowerleg.l", "lowerleg.r"), -60.0)
     drawing = render_contour_drawing(sk, bent, np.zeros(3), SCALE)
@@ -123,11 +109,11 @@ def test_drawn_limbs_and_costly_guesses_are_left_alone(knight):
     assert restored == [] and np.array_equal(d, folded)
 
 
-def test_the_pipeline_names_the_limbs_the_drawing_leaves_out(knight):
+def test_the_pipeline_names_the_limbs_the_drawing_leaves_out(knight_rig):
     """The default method on the legless bind drawing: both legs end hanging as in the bind
     pose, and the result (and its one-line report) names them."""
     from gesture3d_addon.core.pipeline import solve_pose
-    sk, g, model = knight
+    sk, g, model = knight_rig
     bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
     drawing = _without(sk, model, bind, render_contour_drawing(sk, bind, np.zeros(3), SCALE),
                        _leg_slots(sk, model))
