@@ -575,23 +575,32 @@ with --save: 0.881 23.7/11.8 0.840 0.55, fit median 6.92 s):
       failed fits the excess is in drawing -> model (0.015-0.050): drawn strokes the pose
       leaves unexplained, in the KayKit failures the balls of the hands drawn in front of
       the body
-    stroke targets (targets.py, FitOptions.hop_stroke_targets; a basin-hop move before the
+    stroke targets (targets.py, FitOptions.stroke_targets; a basin-hop move before the
       paired limb search): the drawing samples unexplained at sigma_eval (Geman-McClure >
       0.5) grouped by proximity (1.6 sample steps), the 2 largest groups of >= 5 samples;
       each limb's end (the vertices bound past its second bone) put on a group's line of
       sight by a two-bone IK, 5 depths x 4 elbow/knee swivels, the 2 best by the energy
       refitted 10 iterations at search_sigma, the lowest kept when lower. Offline at the
       saved fits (2 rounds, then 40 iterations): knight_hit passes (37.6 -> 18.8 deg), no
-      success lost, 0.4-21 s a drawing. In the fit (2 groups): clean 0.902 21.4/10.7 0.871
-      0.55, fit median 8.39 s (p90 19.0 s; the first four drawings shared the box with
-      another run) -- mage_pickup passes (34.6 -> 16.3 deg), knight_pickup is lost (19.7 ->
-      22.7, another hop path), barbarian_pickup 39.6 -> 27.2, knight_throw 41.2 -> 22.6,
-      knight_death 37.9 -> 24.4, fox_run_f022 28.7 -> 36.1. Better poses on every metric,
-      the same 17 successes, ~20% more time. Held out (clean 18, --set holdout, baseline
-      session 16's 0.888 20.1/8.9 0.898 0.67 at 5.79 s): 0.917 20.5/8.9 0.898 0.72 (13 of
-      18), fit median 7.58 s. Kept as an option, off by default: the benchmark's success
-      does not move and the solve is already over its time bar; adopting it needs a
-      re-run of both sets
+      success lost, 0.4-21 s a drawing. Three versions in the fit, --opt
+      "stroke_targets=2" (the versions are gone but the last; PCK, angle mean/median,
+      depth, successes):
+                                     bench clean   bench perturbed  held clean    held pert
+        baseline (committed)         0.881 23.7/11.8 0.840 17   0.798 17   0.888 20.1/8.9 0.898 12   0.788 10
+        in the hops                  0.902 21.4/10.7 0.871 17   --         0.917 20.5/8.9 0.898 13   --
+        after the hops, reach 1.5    0.914 22.0/11.1 0.840 19   0.817 18   0.870 22.3/8.6 0.848 12   0.805 10
+        in the hops, reach 1.5 (kept) 0.907 21.3/10.7 0.873 18  0.820 19   0.909 21.3/9.2 0.893 12   0.803  9
+      ("after": up to two rounds of the move and a 40-iteration refit from the best pose,
+      kept when lower, once the hops are done; "reach 1.5": a target farther from the
+      limb's root than 1.5 x its reach is skipped -- 1.0 lost mage_pickup, whose hips are
+      off, and 1.0 after the hops gave 18 clean). Clean fit medians 8.39 (the first four
+      drawings beside another run) / 7.00 / 7.08 s (all 93) against 6.92 s; held out 7.58
+      / 5.43 / 7.24 s against 5.79 s. Gains: knight_hit, mage_pickup clean,
+      barbarian_pickup_occluded, fox_walk_f007_noisy; the held-out set gains none and
+      loses knight_idle_b_noisy (kept version), and its clean drawings get worse after the
+      hops (mage_spawn_ground 59.4 -> 70.7 deg, mage_death_a 50.0 -> 74.6: lower energies,
+      wrong poses). Every version helps the benchmark's drawings and not the held-out
+      ones' success, and all are slower: kept as an option, off by default
 """
 
 import argparse

@@ -87,7 +87,7 @@ def test_stroke_target_move_brings_a_hidden_arm_onto_its_drawn_hand(knight_rig):
     start = np.tile(np.eye(3), (sk.n_bones, 1, 1))
     start[below] = axis_angle_to_matrix(np.array([0.0, 0.0, np.radians(100.0)]))   # arm back
     start = propagate_deltas(sk, start)
-    opts = FitOptions(hop_stroke_targets=2)
+    opts = FitOptions(stroke_targets=2)
     prob = F._Problem(sk, model, drawing, scale, opts)
 
     def energy(d, t):

@@ -99,19 +99,19 @@ class FitOptions:
                                         # or not: each bone's depth sign on its own
     hop_pair_search: int = 4            # basin hop: left/right limbs searched together, this many
                                         # proposals each (0: off; search.search_limb_pairs)
-    hop_stroke_targets: int = 0         # basin hop: each limb's end put on the largest groups of
+    stroke_targets: int = 0             # basin hop: each limb's end put on the largest groups of
                                         # drawing samples the pose leaves unexplained, this many
-                                        # groups (0: off; targets.py). 2 on the clean 31: PCK
-                                        # 0.881 -> 0.902, angle mean 23.7 -> 21.4, depth 0.840 ->
-                                        # 0.871, success 17 -> 17, fit median 6.9 -> 8.4 s; held
-                                        # out (18): PCK 0.888 -> 0.917, success 12 -> 13, fit
-                                        # median 5.8 -> 7.6 s. Off while the solve is over its
-                                        # time bar ...
+                                        # groups (0: off; targets.py, _stroke_target_move) ...
     target_cost: float = 0.5            # ... a sample is unexplained above this Geman–McClure cost
                                         # (drawing → model, at sigma_eval)
     target_min_samples: int = 5         # ... a group has at least this many samples
     target_refits: int = 2              # ... the best poses per (group, limb) by the energy ...
-    target_iterations: int = 10         # ... refitted this many LM iterations before the check
+    target_iterations: int = 10         # ... refitted this many LM iterations before the check.
+                                        # 2 groups: PCK@0.05 up on every set (benchmark clean 0.881
+                                        # -> 0.907, perturbed 0.798 -> 0.820, held out 0.888 ->
+                                        # 0.909 and 0.788 -> 0.803), successes 34 -> 37 of 93 but
+                                        # 22 -> 21 of 54 held out, the fit 10-30% slower: off
+                                        # (scripts/dev_fitting_eval.py, session 17)
     stub_tolerance: float = 0.01        # last step: a limb's stub bones (KayKit wrists and hands,
                                         # hinges.stub_slots) go back to their rest bend when the
                                         # energy rises less than this (negative: off)
@@ -824,9 +824,10 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
     ``iterations``; a run that ends above its start returns to it. Then ``hop_rounds``
     basin hops from the best: limb grafts, swaps, exchanges of crossed-over limbs (after a
     short refit) and depth flips checked with the energy, left and right limbs searched
-    together, the limb search, a full refit, kept while it lowers the energy. The lowest
-    energy wins; last, its stub bones (wrists, hands) go back to their rest bend where the
-    energy allows (:func:`_straighten_stubs`).
+    together (and with ``stroke_targets``, limb ends put on drawn strokes the pose leaves
+    unexplained, :func:`_stroke_target_move`), the limb search, a full refit, kept while it
+    lowers the energy. The lowest energy wins; last, its stub bones (wrists, hands) go back
+    to their rest bend where the energy allows (:func:`_straighten_stubs`).
     """
     t0 = time.perf_counter()
     opts = _options(options)
@@ -935,7 +936,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
                 for i in flip_at:
                     flips = hinge_flips(model, skeleton, d, problem.hinges, i)
                     (d, t), e_cur = least_energy([(d, t)] + [(f, t) for f in flips], energy, e_cur)
-            if opts.hop_stroke_targets > 0 and energy is not None:
+            if opts.stroke_targets > 0 and energy is not None:
+                # drawn strokes the pose leaves unexplained (a hand drawn in front of the
+                # body): each limb's end put on them, refitted, kept when lower
                 d, t, e_cur = _stroke_target_move(problem, d, t, e_cur, chains, energy, opts)
             if opts.hop_pair_search > 0 and energy is not None:
                 # left and right limbs searched together: either may take the strokes
@@ -1001,7 +1004,7 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
 
 def _stroke_target_move(problem: _Problem, deltas, t, e_cur, chains, energy, opts: FitOptions):
     """``(deltas, t, energy)``: the basin hop's stroke-target move (:mod:`.targets`). For
-    each of the ``hop_stroke_targets`` largest groups of drawing samples that the pose
+    each of the ``stroke_targets`` largest groups of drawing samples that the pose
     leaves unexplained, and each limb chain, the chain's end is put on the group
     (:func:`.targets.limb_end_poses`); the ``target_refits`` of least ``energy`` per
     (group, chain) get ``target_iterations`` LM iterations at ``search_sigma``, and the
@@ -1018,7 +1021,7 @@ def _stroke_target_move(problem: _Problem, deltas, t, e_cur, chains, energy, opt
     x2 = (rn ** 2 + rt ** 2) / opts.sigma_eval ** 2
     targets = unexplained_clusters(problem.q, x2 / (1 + x2), 1.6 * problem.step,
                                    opts.target_cost, opts.target_min_samples,
-                                   opts.hop_stroke_targets)
+                                   opts.stroke_targets)
     best = None
     for target in targets:
         for ch in chains:

@@ -15,9 +15,9 @@ This one starts from what the fit fails to explain:
   the swivel of the middle joint (elbow, knee) are not seen in the drawing; a few of each
   are returned.
 
-The fit (``FitOptions.hop_stroke_targets``, 0 by default: off) checks these poses with
-its energy, refits the best few briefly, and keeps the lowest when it is below the
-current pose.
+In each basin hop, with ``FitOptions.stroke_targets`` > 0 (0 by default: off;
+``fit._stroke_target_move``), the fit checks these poses with its energy, refits the best
+few briefly, and keeps the lowest when it is below the current pose.
 """
 from __future__ import annotations
 
@@ -32,6 +32,10 @@ from .mesh import skin, slot_transforms
 #: depths tried along the target's line of sight, as fractions of the reachable half-span
 #: about the chain's root (negative: toward the viewer)
 DEPTH_FRACTIONS = (-0.85, -0.45, 0.0, 0.45, 0.85)
+#: a target farther from the limb's root (in the picture) than this × the limb's reach is
+#: left to other limbs (1.5 lets a limb whose root is off reach its strokes; 1.0 lost a
+#: success on the clean 31, mage_pickup, whose hips the fit had off)
+REACH_FACTOR = 1.5
 #: swivels of the middle joint about the root → target axis (degrees)
 SWIVELS_DEG = (0.0, 90.0, 180.0, 270.0)
 
@@ -73,7 +77,8 @@ def limb_end_poses(model, skeleton, deltas, t, scale, chain, target) -> list:
     target : (2,) float, drawing point (SVG units, offset-0 frame: ``x = u·s, z = −v·s``)
     Returns a list of ``(B, 3, 3)`` deltas (the root translation is unchanged), one per
     depth of :data:`DEPTH_FRACTIONS` and swivel of :data:`SWIVELS_DEG`; empty when the
-    chain is shorter than two bones or binds no end vertices."""
+    chain is shorter than two bones, binds no end vertices, or the target lies farther
+    from its root in the picture than :data:`REACH_FACTOR` × its reach."""
     from .search import _turn_chain
 
     if len(chain) < 2:
@@ -89,6 +94,8 @@ def limb_end_poses(model, skeleton, deltas, t, scale, chain, target) -> list:
         return []
     x, z = target[0] * scale, -target[1] * scale
     across = np.hypot(x - root[0], z - root[2])
+    if across > REACH_FACTOR * (a + b):
+        return []            # far beyond the limb's reach in the picture: another limb's strokes
     half_span = np.sqrt(max((a + b) ** 2 * 0.97 - across ** 2, 0.0))
     poses = []
     for f in DEPTH_FRACTIONS:
