@@ -62,6 +62,9 @@ def test_limb_end_poses_put_the_hand_on_the_target_and_keep_the_rest(knight_rig)
         np.testing.assert_allclose(h[others], h0[others], atol=1e-12)
     # the depth along the line of sight is not seen: the poses span it, toward and away
     assert max(depths) - min(depths) > 0.5 * np.linalg.norm(hand - shoulder) * scale
+    # strokes far beyond the arm's reach are left to other limbs
+    far = shoulder + 10.0 * (hand - shoulder)
+    assert limb_end_poses(model, sk, d, t, scale, chain, far) == []
 
 
 def _ancestors(sk, b):
