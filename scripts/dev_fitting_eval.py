@@ -594,8 +594,8 @@ with --save: 0.881 23.7/11.8 0.840 0.55, fit median 6.92 s):
       kept when lower, once the hops are done; "reach 1.5": a target farther from the
       limb's root than 1.5 x its reach is skipped -- 1.0 lost mage_pickup, whose hips are
       off, and 1.0 after the hops gave 18 clean). Clean fit medians 8.39 (the first four
-      drawings beside another run) / 7.00 / 7.08 s (all 93) against 6.92 s; held out 7.58
-      / 5.43 / 7.24 s against 5.79 s. Gains: knight_hit, mage_pickup clean,
+      drawings beside another run) / 7.00 / 7.35 s (p90 19.0 / 9.7 / 11.4) against 6.92 s
+      (p90 9.2); held out clean 7.58 / 5.43 / 7.84 s against session 16's 5.79 s. Gains: knight_hit, mage_pickup clean,
       barbarian_pickup_occluded, fox_walk_f007_noisy; the held-out set gains none and
       loses knight_idle_b_noisy (kept version), and its clean drawings get worse after the
       hops (mage_spawn_ground 59.4 -> 70.7 deg, mage_death_a 50.0 -> 74.6: lower energies,

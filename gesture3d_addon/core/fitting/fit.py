@@ -110,7 +110,8 @@ class FitOptions:
                                         # 2 groups: PCK@0.05 up on every set (benchmark clean 0.881
                                         # -> 0.907, perturbed 0.798 -> 0.820, held out 0.888 ->
                                         # 0.909 and 0.788 -> 0.803), successes 34 -> 37 of 93 but
-                                        # 22 -> 21 of 54 held out, the fit 10-30% slower: off
+                                        # 22 -> 21 of 54 held out, the fit slower (clean median
+                                        # 6.92 -> 7.35 s, p90 9.2 -> 11.4 s): off
                                         # (scripts/dev_fitting_eval.py, session 17)
     stub_tolerance: float = 0.01        # last step: a limb's stub bones (KayKit wrists and hands,
                                         # hinges.stub_slots) go back to their rest bend when the
