@@ -46,6 +46,9 @@ def test_limb_end_poses_put_the_hand_on_the_target_and_keep_the_rest(knight_rig)
     target = shoulder + 0.5 * (hand - shoulder) * np.array([-1.0, 1.0])
     poses = limb_end_poses(model, sk, d, t, scale, chain, target)
     assert len(poses) == len(DEPTH_FRACTIONS) * len(SWIVELS_DEG)
+    # the pose skinned by the caller gives the very same poses
+    shared = limb_end_poses(model, sk, d, t, scale, chain, target, (skin(model, R, T), heads))
+    assert all(np.array_equal(p, q) for p, q in zip(poses, shared)) and len(shared) == len(poses)
     limb = set(model.posing_bones[k] for k in chain)
     below = [b for b in range(sk.n_bones) if b in limb or any(
         a in limb for a in _ancestors(sk, b))]

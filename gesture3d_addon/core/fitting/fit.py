@@ -352,12 +352,18 @@ class _Problem:
 
     # -- energy --------------------------------------------------------------------
     @staticmethod
+    def drawing_costs(ev, sigma):
+        """``(N,) float``: each drawing sample's Geman–McClure cost in [0, 1) at ``sigma``
+        (its distance to the nearest compatible visible model sample)."""
+        _, _, rn, rt = ev["dm"]
+        x2 = (rn ** 2 + rt ** 2) / sigma ** 2
+        return x2 / (1 + x2)
+
+    @staticmethod
     def drawing_term(ev, sigma):
         """The drawing → model term of :meth:`data_energy`, unweighted: the mean
         Geman–McClure cost over the drawing samples."""
-        _, _, rn, rt = ev["dm"]
-        x2 = (rn ** 2 + rt ** 2) / sigma ** 2
-        return np.mean(x2 / (1 + x2))
+        return np.mean(_Problem.drawing_costs(ev, sigma))
 
     def data_energy(self, ev, sigma):
         o = self.o
@@ -1018,15 +1024,15 @@ def _stroke_target_move(problem: _Problem, deltas, t, e_cur, chains, energy, opt
     ev = problem.evaluate(deltas, t, visibility=opts.visibility)
     if ev is None:
         return deltas, t, e_cur
-    _, _, rn, rt = ev["dm"]
-    x2 = (rn ** 2 + rt ** 2) / opts.sigma_eval ** 2
-    targets = unexplained_clusters(problem.q, x2 / (1 + x2), 1.6 * problem.step,
-                                   opts.target_cost, opts.target_min_samples,
-                                   opts.stroke_targets)
+    targets = unexplained_clusters(problem.q, problem.drawing_costs(ev, opts.sigma_eval),
+                                   1.6 * problem.step, opts.target_cost,
+                                   opts.target_min_samples, opts.stroke_targets)
+    posed = (skin(problem.m, ev["R"], ev["T"]), ev["heads"])   # the pose, skinned once
     best = None
     for target in targets:
         for ch in chains:
-            poses = limb_end_poses(problem.m, problem.sk, deltas, t, problem.s, ch, target)
+            poses = limb_end_poses(problem.m, problem.sk, deltas, t, problem.s, ch, target,
+                                   posed)
             if not poses:
                 continue
             values = [energy(p, t) for p in poses]

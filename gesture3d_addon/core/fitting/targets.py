@@ -69,12 +69,14 @@ def chain_end_vertices(model, chain) -> np.ndarray:
     return np.isin(np.argmax(model.weights, axis=1), tip)
 
 
-def limb_end_poses(model, skeleton, deltas, t, scale, chain, target) -> list:
+def limb_end_poses(model, skeleton, deltas, t, scale, chain, target, posed=None) -> list:
     """Poses with ``chain``'s end on the line of sight of ``target``.
 
     deltas : (B, 3, 3) float, the current pose; t : (3,) its root translation
     chain : list of slots, at least two (``search.limb_chains``)
     target : (2,) float, drawing point (SVG units, offset-0 frame: ``x = u·s, z = −v·s``)
+    posed : None, or ``(vertices (V, 3), heads (P, 3))`` of the pose already skinned
+        (:func:`~.mesh.skin`, :func:`~.mesh.slot_transforms`), shared by many calls
     Returns a list of ``(B, 3, 3)`` deltas (the root translation is unchanged), one per
     depth of :data:`DEPTH_FRACTIONS` and swivel of :data:`SWIVELS_DEG`; empty when the
     chain is shorter than two bones, binds no end vertices, or the target lies farther
@@ -86,8 +88,11 @@ def limb_end_poses(model, skeleton, deltas, t, scale, chain, target) -> list:
     ends = chain_end_vertices(model, chain)
     if not ends.any():
         return []
-    R, T, heads = slot_transforms(model, skeleton, deltas, t)
-    end = skin(model, R, T)[ends].mean(axis=0)
+    if posed is None:
+        R, T, heads = slot_transforms(model, skeleton, deltas, t)
+        posed = (skin(model, R, T), heads)
+    vertices, heads = posed
+    end = vertices[ends].mean(axis=0)
     root, mid = heads[chain[0]], heads[chain[1]]
     a, b = np.linalg.norm(mid - root), np.linalg.norm(end - mid)
     if a < 1e-9 or b < 1e-9:
