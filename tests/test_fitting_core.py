@@ -646,9 +646,9 @@ def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     from gesture3d_addon.core.kinematics import propagate_deltas
     side = propagate_deltas(sk, np.tile(axis_angle_to_matrix(np.array([0.0, 0.0, np.pi / 2])),
                                         (sk.n_bones, 1, 1)))
-    # the undrawn-limb step after the choice is tested on its own
+    # the undrawn-limb step and the cross grafts after the choice are tested on their own
     opts = {"search": "none", "coarse_iterations": 4, "iterations": 8, "stub_tolerance": -1,
-            "undrawn_support": -1, "restart_energy": 0.0}
+            "undrawn_support": -1, "restart_energy": 0.0, "cross_grafts": False}
     far = fit_pose_to_drawing(sk, g, drawing, scale, [(side, np.zeros(3))], options=opts)
     near = fit_pose_to_drawing(sk, g, drawing, scale, [(bind, np.zeros(3))], options=opts)
     assert near.energy < far.energy

@@ -113,6 +113,19 @@ class FitOptions:
                                         # 22 -> 21 of 54 held out, the fit slower (clean median
                                         # 6.92 -> 7.35 s, p90 9.2 -> 11.4 s): off
                                         # (scripts/dev_fitting_eval.py, session 17)
+    mirror_copies: int = 2              # after the hops: each limb given its left/right partner's
+                                        # bends mirrored (search.mirrored_limb_copies), the best
+                                        # this many by the energy refitted target_iterations LM
+                                        # iterations; the lowest, when lower, refitted in full and
+                                        # kept when lower (0: off; _mirror_copy_fit) ...
+    cross_grafts: bool = True           # ... and after the restarts' choice, each limb of the
+                                        # winning fit taken over from the other lists' fits when
+                                        # the energy is lower, then a full refit, kept when lower
+                                        # (_cross_grafted). Both moves only ever lower the energy;
+                                        # together (dev eval, session 18) successes 33 -> 37 of 93
+                                        # on the benchmark, 22 -> 22 of 54 held out, PCK@0.05 up
+                                        # on all four sets (held out clean 0.880 -> 0.894,
+                                        # perturbed 0.788 -> 0.816)
     stub_tolerance: float = 0.01        # last step: a limb's stub bones (KayKit wrists and hands,
                                         # hinges.stub_slots) go back to their rest bend when the
                                         # energy rises less than this (negative: off)
@@ -736,6 +749,13 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
         if r is not best:
             for key, v in r.timings.items():
                 best.timings[key] = best.timings.get(key, 0.0) + v
+    if opts.cross_grafts and len(results) > 1:
+        # the funnels often get different limbs right: the winner takes the others' limbs
+        t_c = time.perf_counter()
+        _cross_grafted(skeleton, graph, drawing, scale, best,
+                       [r.deltas for r in results if r is not best], opts)
+        best.timings["cross"] = time.perf_counter() - t_c
+        best.timings["total"] = best.timings.get("total", 0.0) + best.timings["cross"]
     if opts.undrawn_support >= 0:
         # after the choice between the lists: restoring a part adds outline on empty paper,
         # which must not count against the list whose fit hid it
@@ -833,8 +853,10 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
     short refit) and depth flips checked with the energy, left and right limbs searched
     together (and with ``stroke_targets``, limb ends put on drawn strokes the pose leaves
     unexplained, :func:`_stroke_target_move`), the limb search, a full refit, kept while it
-    lowers the energy. The lowest energy wins; last, its stub bones (wrists, hands) go back
-    to their rest bend where the energy allows (:func:`_straighten_stubs`).
+    lowers the energy. With ``mirror_copies``, each limb bent as its left/right partner,
+    mirrored, is tried from the best pose (:func:`_mirror_copy_fit`). The lowest energy
+    wins; last, its stub bones (wrists, hands) go back to their rest bend where the energy
+    allows (:func:`_straighten_stubs`).
     """
     t0 = time.perf_counter()
     opts = _options(options)
@@ -995,6 +1017,18 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
             runs.append(hop)
             energies.append(e)
             best = len(runs) - 1
+        if opts.mirror_copies > 0 and partner_chains and energy is not None:
+            # last, from the best fit: each limb bent as its partner, mirrored (poses are
+            # often near-symmetric, paper §7, and a partner on its strokes shows where the
+            # other goes); a copy that lowers the energy after a short refit is refitted in
+            # full and kept when lower. After the hops, not in them: a move inside a hop
+            # changes the path of the later moves and rounds
+            run = _mirror_copy_fit(problem, runs[best].d, runs[best].t, energies[best],
+                                   partner_chains, energy, opts)
+            if run is not None:
+                runs.append(run)
+                energies.append(run.eval_energy())
+                best = len(runs) - 1
     t_hop = time.perf_counter()
     br = runs[best]
     final_d, final_e = _straighten_stubs(problem, br.d, br.t, energies[best])
@@ -1033,20 +1067,80 @@ def _stroke_target_move(problem: _Problem, deltas, t, e_cur, chains, energy, opt
         for ch in chains:
             poses = limb_end_poses(problem.m, problem.sk, deltas, t, problem.s, ch, target,
                                    posed)
-            if not poses:
-                continue
-            values = [energy(p, t) for p in poses]
-            for i in np.argsort(values, kind="stable")[:opts.target_refits]:
-                run = _Run(problem, poses[i], t)
-                run.sigma = opts.search_sigma
-                run.set_visibility(opts.visibility)
-                run.iterate(opts.target_iterations)
-                e = energy(run.d, run.t)
-                if e < e_cur - 1e-9 and (best is None or e < best[0]):
-                    best = (e, run.d, run.t)
+            best = _refit_best(problem, poses, t, energy, opts.target_refits, e_cur, best, opts)
     if best is None:
         return deltas, t, e_cur
     return best[1], best[2], best[0]
+
+
+def _refit_best(problem: _Problem, poses, t, energy, n_refits, e_cur, best, opts: FitOptions):
+    """``best``, or ``(energy, deltas, t)`` of a lower refitted pose: the ``n_refits`` of
+    ``poses`` (a list of deltas at translation ``t``) of least ``energy`` each get
+    ``target_iterations`` LM iterations at ``search_sigma``; a refit counts when its
+    ``energy`` is below ``e_cur`` and below ``best``'s (None: no refit yet)."""
+    if not poses:
+        return best
+    values = [energy(p, t) for p in poses]
+    for i in np.argsort(values, kind="stable")[:n_refits]:
+        run = _Run(problem, poses[i], t)
+        run.sigma = opts.search_sigma
+        run.set_visibility(opts.visibility)
+        run.iterate(opts.target_iterations)
+        e = energy(run.d, run.t)
+        if e < e_cur - 1e-9 and (best is None or e < best[0]):
+            best = (e, run.d, run.t)
+    return best
+
+
+def _cross_grafted(skeleton, graph, drawing, scale, best: FitResult, donors, opts: FitOptions):
+    """Update ``best`` (the winning list's fit) in place when limbs of the other lists'
+    fits lower its energy: each limb chain in turn is taken over from each of ``donors``
+    (deltas (B, 3, 3); :func:`.search.grafted_limbs`, relative to its parent) and kept
+    when the search energy (``search_sigma``) is lower; a changed pose is refitted
+    ``iterations`` LM iterations, its stubs straightened (:func:`_straighten_stubs`), and
+    it replaces ``best`` when its energy is below ``best.energy``."""
+    from .search import grafted_limbs, least_energy, limb_chains
+
+    model = skin_model_for(skeleton)
+    problem = _Problem(skeleton, model, drawing, scale, opts)
+
+    def energy(d, t):
+        return problem.energy_at(d, t, opts.search_sigma)
+
+    d, t, e_cur = best.deltas, best.root_translation, None
+    for ch in limb_chains(model)[0]:
+        poses = [(d, t)] + [(grafted_limbs(model, skeleton, d, dn, [ch]), t) for dn in donors]
+        (d, t), e_cur = least_energy(poses, energy, e_cur)
+    if d is best.deltas:
+        return
+    run = _Run(problem, d, t)
+    run.set_visibility(opts.visibility)
+    run.iterate(opts.iterations)
+    run.settle()
+    d, e = _straighten_stubs(problem, run.d, run.t, run.eval_energy())
+    if e < best.energy - 1e-9:
+        best.deltas, best.root_translation, best.energy = d, run.t, float(e)
+        best.joints_3d = joint_positions(skeleton, graph, d, run.t)
+
+
+def _mirror_copy_fit(problem: _Problem, deltas, t, e_best, pairs, energy, opts: FitOptions):
+    """A refitted :class:`_Run` whose energy (``sigma_eval``) is below ``e_best``, or None:
+    the pose ``(deltas, t)`` with each limb of ``pairs`` (:func:`.search.mirror_chain_pairs`)
+    bent as its partner, mirrored (:func:`.search.mirrored_limb_copies`); the
+    ``mirror_copies`` of least ``energy`` refitted (:func:`_refit_best`), and the lowest of
+    them, when below the pose's ``energy``, refitted ``iterations`` LM iterations."""
+    from .search import mirrored_limb_copies
+
+    copies = mirrored_limb_copies(problem.m, problem.sk, deltas, pairs)
+    copy = _refit_best(problem, copies, t, energy, opts.mirror_copies, energy(deltas, t), None,
+                       opts)
+    if copy is None:
+        return None
+    run = _Run(problem, copy[1], copy[2])
+    run.set_visibility(opts.visibility)
+    run.iterate(opts.iterations)
+    run.settle()
+    return run if run.eval_energy() < e_best - 1e-9 else None
 
 
 def _straighten_stubs(problem: _Problem, deltas, t, e_best):

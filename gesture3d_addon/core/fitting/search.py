@@ -520,6 +520,31 @@ def swapped_limbs(model, skeleton, deltas, pairs):
     return propagate_deltas(skeleton, new)
 
 
+def mirrored_limb_copies(model, skeleton, deltas, pairs):
+    """``[deltas, ...]``: for each pair ``(chain_a, chain_b)`` of :func:`mirror_chain_pairs`,
+    the pose with chain b bent as chain a, mirrored, and the one with a bent as b. Each
+    bone of the copied chain takes its partner's rotation relative to the parent,
+    reflected through the character's mid-plane (the rest heads' left/right plane), so a
+    symmetric pose is exactly symmetric; the bones below the chain keep theirs."""
+    if not pairs:
+        return []
+    pb = model.posing_bones
+    heads = skeleton.rest_heads
+    side = np.sum([heads[pb[a[0]]] - heads[pb[b[0]]] for a, b in pairs], axis=0)
+    n = side / max(np.linalg.norm(side), 1e-12)
+    reflect = np.eye(3) - 2.0 * np.outer(n, n)
+    out = []
+    for ch_a, ch_b in pairs:
+        for src, dst in ((ch_a, ch_b), (ch_b, ch_a)):
+            new = np.array(deltas, float)
+            for ks, kd in zip(src, dst):
+                bs, bd = pb[ks], pb[kd]
+                local = deltas[skeleton.parents[bs]].T @ deltas[bs]
+                new[bd] = new[skeleton.parents[bd]] @ reflect @ local @ reflect
+            out.append(propagate_deltas(skeleton, new))
+    return out
+
+
 def exchanged_limbs(model, skeleton, deltas, pairs):
     """Deltas with every pair's chains trading places: each bone of chain a turns (smallest
     rotation, the bones below it following) to point from its posed head at the posed end

@@ -1,0 +1,141 @@
+"""The fit's last moves: a limb bent as its left/right partner, mirrored
+(search.mirrored_limb_copies, fit._mirror_copy_fit), and the winning list's fit taking
+limbs over from the other lists' fits (fit._cross_grafted)."""
+import numpy as np
+
+from gesture3d_addon.core.fitting import FitOptions, fit as F
+from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+from gesture3d_addon.core.fitting.search import mirror_chain_pairs, mirrored_limb_copies
+from gesture3d_addon.core.kinematics import forward_kinematics, joint_positions, propagate_deltas
+from gesture3d_addon.core.rotations import axis_angle_to_matrix
+
+
+def _below(sk, name):
+    """The bone ``name`` and every bone below it."""
+    top = sk.index(name)
+    out = []
+    for b in range(sk.n_bones):
+        p = b
+        while p >= 0 and p != top:
+            p = sk.parents[p]
+        if p == top:
+            out.append(b)
+    return out
+
+
+def _posed(sk, turns):
+    """Bind pose with each ``{bone: rotation vector (3,), radians}`` turning its subtree."""
+    d = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    for name, rv in turns.items():
+        g = axis_angle_to_matrix(np.asarray(rv, float))
+        for b in _below(sk, name):
+            d[b] = g @ d[b]
+    return propagate_deltas(sk, d)
+
+
+def _pair_index(model, sk, pairs, first_bone):
+    b = sk.index(first_bone)
+    return next(i for i, (a, _) in enumerate(pairs) if model.posing_bones[a[0]] == b)
+
+
+def test_mirrored_copy_puts_the_limb_where_its_partner_is_mirrored(knight_rig):
+    sk, g, model = knight_rig
+    # the right arm raised forward and bent at the elbow; the left arm down by the side
+    d = _posed(sk, {"upperarm.r": [0.0, 0.0, np.radians(-60.0)],
+                    "lowerarm.r": [np.radians(40.0), 0.0, 0.0],
+                    "upperarm.l": [0.0, np.radians(70.0), 0.0]})
+    pairs = mirror_chain_pairs(model, sk)
+    copies = mirrored_limb_copies(model, sk, d, pairs)
+    assert len(copies) == 2 * len(pairs)
+    i = _pair_index(model, sk, pairs, "upperarm.l")
+    src, dst = pairs[i]                       # left -> right first, then right -> left
+    left_from_right = copies[2 * i + 1]
+    heads, tails = forward_kinematics(sk, left_from_right, np.zeros(3))
+    h0, t0 = forward_kinematics(sk, d, np.zeros(3))
+    flip = np.array([-1.0, 1.0, 1.0])        # the Knight's mid-plane is x = 0 in its rest pose
+    for k_left, k_right in zip(src, dst):
+        bl, br = model.posing_bones[k_left], model.posing_bones[k_right]
+        np.testing.assert_allclose(heads[bl], h0[br] * flip, atol=1e-9)
+        np.testing.assert_allclose(tails[bl], t0[br] * flip, atol=1e-9)
+    # the partner and every bone outside the copied limb keep their rotations
+    left = set(_below(sk, "upperarm.l"))
+    others = [b for b in range(sk.n_bones) if b not in left]
+    np.testing.assert_allclose(left_from_right[others], d[others], atol=1e-12)
+
+
+def test_mirror_copy_fit_brings_a_wrong_limb_to_its_mirrored_partner(knight_rig):
+    """A near-symmetric drawing (both arms forward, both elbows bent); the pose has the
+    left arm swung back. The copy of the right arm, mirrored, refitted, lands on the
+    left arm's strokes and lowers the energy; at the true pose nothing is taken."""
+    sk, g, model = knight_rig
+    scale = 0.005
+    arms = {"upperarm.r": [0.0, 0.0, np.radians(-60.0)], "lowerarm.r": [np.radians(40.0), 0.0, 0.0],
+            "upperarm.l": [0.0, 0.0, np.radians(55.0)], "lowerarm.l": [np.radians(45.0), 0.0, 0.0]}
+    truth = _posed(sk, arms)
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    wrong = dict(arms, **{"upperarm.l": [0.0, 0.0, np.radians(-80.0)]})     # swung back
+    start = _posed(sk, wrong)
+    opts = FitOptions(mirror_copies=2)
+    prob = F._Problem(sk, model, drawing, scale, opts)
+
+    def energy(d, t):
+        return prob.energy_at(d, t, opts.search_sigma)
+
+    t = np.zeros(3)
+    pairs = mirror_chain_pairs(model, sk)
+    e_start = prob.energy_at(start, t)
+    run = F._mirror_copy_fit(prob, start, t, e_start, pairs, energy, opts)
+    assert run is not None and run.eval_energy() < e_start
+    H = drawing.diagonal()
+    left = _below(sk, "upperarm.l")
+
+    def left_error(d, tt):
+        h, tl = forward_kinematics(sk, d, tt)
+        ht, tlt = forward_kinematics(sk, truth, t)
+        return max(np.linalg.norm(h[left] - ht[left], axis=1).max(),
+                   np.linalg.norm(tl[left] - tlt[left], axis=1).max()) / (scale * H)
+
+    # 0.41 H -> 0.024 H here (the two arms' turns differ by 5 deg, the refit takes the drawn one)
+    assert left_error(start, t) > 0.3 and left_error(run.d, run.t) < 0.04, \
+        (left_error(start, t), left_error(run.d, run.t))
+    # at the true pose there is nothing to gain
+    assert F._mirror_copy_fit(prob, truth, t, prob.energy_at(truth, t), pairs, energy, opts) is None
+
+
+def test_cross_grafts_take_the_limb_another_list_got_right(knight_rig):
+    """Two lists of starts ended in different basins: the winner has the left arm swung
+    back, the other list's fit the right arm. The winner takes the other's left arm and
+    ends lower, with both arms on their strokes; a donor that is no better changes nothing."""
+    sk, g, model = knight_rig
+    scale = 0.005
+    arms = {"upperarm.r": [0.0, 0.0, np.radians(-60.0)], "lowerarm.r": [np.radians(40.0), 0.0, 0.0],
+            "upperarm.l": [0.0, 0.0, np.radians(30.0)], "lowerarm.l": [np.radians(70.0), 0.0, 0.0]}
+    truth = _posed(sk, arms)
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    winner = _posed(sk, dict(arms, **{"upperarm.l": [0.0, 0.0, np.radians(-80.0)]}))
+    # the other fit: its right arm swung back, its left arm near the drawn one (6 deg off)
+    other = _posed(sk, dict(arms, **{"upperarm.r": [0.0, 0.0, np.radians(80.0)],
+                                     "upperarm.l": [0.0, 0.0, np.radians(36.0)]}))
+    opts = FitOptions(cross_grafts=True)
+    prob = F._Problem(sk, model, drawing, scale, opts)
+    t = np.zeros(3)
+    e_winner = prob.energy_at(winner, t)
+    best = F.FitResult(winner.copy(), t.copy(), np.zeros((1, 3)), e_winner)
+    F._cross_grafted(sk, g, drawing, scale, best, [other], opts)
+    assert best.energy < e_winner and best.energy == prob.energy_at(best.deltas, best.root_translation)
+    H = drawing.diagonal()
+    arm_bones = _below(sk, "upperarm.l") + _below(sk, "upperarm.r")
+
+    def arm_error(d, tt):
+        h, tl = forward_kinematics(sk, d, tt)
+        ht, tlt = forward_kinematics(sk, truth, t)
+        return max(np.linalg.norm(h[arm_bones] - ht[arm_bones], axis=1).max(),
+                   np.linalg.norm(tl[arm_bones] - tlt[arm_bones], axis=1).max()) / (scale * H)
+
+    # 0.41 H -> 0.021 H here
+    assert arm_error(winner, t) > 0.3 and arm_error(best.deltas, best.root_translation) < 0.04
+    np.testing.assert_allclose(best.joints_3d, joint_positions(sk, g, best.deltas, best.root_translation))
+    # a donor no better than the winner anywhere: the winner stays exactly as it is
+    same = F.FitResult(truth.copy(), t.copy(), np.zeros((1, 3)), prob.energy_at(truth, t))
+    F._cross_grafted(sk, g, drawing, scale, same, [winner], opts)
+    assert np.array_equal(same.deltas, truth)
