@@ -601,6 +601,65 @@ with --save: 0.881 23.7/11.8 0.840 0.55, fit median 6.92 s):
       hops (mage_spawn_ground 59.4 -> 70.7 deg, mage_death_a 50.0 -> 74.6: lower energies,
       wrong poses). Every version helps the benchmark's drawings and not the held-out
       ones' success, and all are slower: kept as an option, off by default
+Measured 2026-12-17, session 18, on a new machine (AMD EPYC, 2 cores; the dev eval of the
+benchmark's fit, as in session 17):
+
+    the machine: the same code and pinned packages give energies that differ from the old
+      box's in the 8th digit (knight_hit with the old restart yaws 0.069032191896 against
+      0.069032182061), and the greedy search turns that into other paths: 7 of the 31
+      clean drawings move by more than 0.2 deg (barbarian_spawn_ground 7.5 -> 23.3,
+      mage_pickup 23.9 -> 34.6, knight_throw 48.0 -> 41.2), clean 0.877 24.1/12.3 0.824
+      with 16 successes here against 17 committed. A success count moves by about 2 of 31
+      with the CPU alone; the regeneration test of the cases now allows the last digit
+      (tests/test_benchmark_generate.py)
+    the fits from the truth (--starts truth, search 'none', no hops) against the fit, clean
+      failures: barbarian_death 0.080 / 0.213, barbarian_interact 0.051 / 0.121,
+      barbarian_pickup 0.053 / 0.211, fox_run_f006 0.017 / 0.104, fox_run_f017 0.017 /
+      0.148, knight_hit 0.054 / 0.073, mage_pickup 0.039 / 0.125, mage_spawn_air 0.090 /
+      0.393: in these 8 the search misses a much lower basin; barbarian_spawn_ground
+      (truth 0.082, fit 0.059 at 23.3 deg) and knight_use_item (the truth's own fit fails)
+      are the energy's. The Barbarian's failures have the head right (1 deg: the bear hat
+      is most of the outline) and the torso 20-85 deg off; mage_spawn_air the head 48 deg
+      off (its turn about its own axis, which the limb search never tries)
+    an unpaired chain (head, neck, tail) turned whole about its root (20 axes x 30/60 deg,
+      the best 3 refitted 10 iterations), at the saved fits: mage_spawn_air 0.393 ->
+      0.078, otherwise CesiumMan and Fox energies down by 0.002-0.024, no success; in the
+      hops: clean success 16 -> 11 (the Fox's and CesiumMan's necks and tails take other
+      paths; energies higher in 7): dropped. The whole torso grafted from the truth under
+      the fitted head (barbarian_death, barbarian_pickup) and refitted stays at 0.16-0.24;
+      rolled bind starts (+-45, +-60 deg in the picture) do not reach barbarian_death
+    a limb bent as its left/right partner, mirrored through the mid-plane
+      (search.mirrored_limb_copies; the paper's symmetric limbs, §7): at the saved fits,
+      the 2 best of the 4 copies by the energy refitted 10 iterations, the lowest refitted
+      40 and kept when lower: energy down in 18 of 31, clean 0.877 24.1/12.3 0.824 16 ->
+      0.886 23.1/10.5 0.821 17 (mage_spawn_air passes), none lost. In the fit:
+        in the hops (before the exchanges)   0.867 22.0/10.2 0.851 15 (3 gained, 4 lost,
+                                             energies higher in 7: the later moves and
+                                             rounds take other paths)
+        after the hops, 2 refits (adopted)   0.884 22.7/10.8 0.837 17 (energy lower in 12,
+                                             never higher)
+        after the hops, 4 refits             0.888 22.4/10.9 0.846 17 (lower in 15)
+        after the hops, 2 refits, 3 rounds   0.884 23.1/10.5 0.837 17
+    the winning list taking limbs from the other list's fit (each limb chain grafted
+      relative to its parent, checked with the energy, then 40 iterations, kept when
+      lower; fit._cross_grafted), offline at both lists' saved fits: knight_hit passes
+      (37.6 -> 15.0 deg), energy down in 8, none lost. With the mirrored copies in the fit
+      (mirror_copies=2, cross_grafts=True, adopted):
+                         benchmark clean   benchmark perturbed  held-out clean   held-out perturbed
+        before           0.877 24.1/12.3 0.824 16   0.802 27.5/16.9 0.843 17   0.880 20.6/8.6 0.888 12   0.788 30.2/14.7 0.812 10
+        both moves       0.894 22.0/10.6 0.840 18   0.809 27.2/16.4 0.840 19   0.894 20.3/7.4 0.873 12   0.816 27.7/13.8 0.843 10
+      (PCK@0.05, angle mean/median, depth, successes): successes 33 -> 37 of 93 on the
+      benchmark, 22 -> 22 of 54 held out (no success gained or lost there), PCK@0.05 and
+      the angle mean and median better on all four sets, depth order down 0.015 on the
+      held-out clean drawings and up elsewhere. Clean gains knight_death, knight_hit,
+      barbarian_spawn_ground; lost cesiumman_f004 (18.1 -> 20.4 deg at the same energy).
+      `make benchmark` at 7c0524b: clean 0.894 22.0/10.6 0.840 18 of 31, perturbed PCK
+      0.809, 18 of 62, solve median all 93 7.39 s (humanoids 7.69, clean 7.54); held out
+      clean 0.894 20.3/7.4 0.873 12 of 18, perturbed 0.816, 10 of 36. Time: the clean 31
+      with `--methods gesture3d_fit --cases '*_clean' --no-sheets --no-cli` at 8d03ffe and
+      7c0524b one after the other: 7.66 / 8.63 s median, per-drawing ratio 1.11 (the fit
+      1.14, the unchanged matcher 1.04: the hour's drift); the full run's clean 7.54 s
+      against that 7.66 s shows how much an hour moves it. About a tenth more time
 """
 
 import argparse

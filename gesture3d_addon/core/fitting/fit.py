@@ -125,7 +125,8 @@ class FitOptions:
                                         # together (dev eval, session 18) successes 33 -> 37 of 93
                                         # on the benchmark, 22 -> 22 of 54 held out, PCK@0.05 up
                                         # on all four sets (held out clean 0.880 -> 0.894,
-                                        # perturbed 0.788 -> 0.816)
+                                        # perturbed 0.788 -> 0.816); the solve ~11% slower
+                                        # (same-hour A/B on the clean drawings)
     stub_tolerance: float = 0.01        # last step: a limb's stub bones (KayKit wrists and hands,
                                         # hinges.stub_slots) go back to their rest bend when the
                                         # energy rises less than this (negative: off)
