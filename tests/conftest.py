@@ -61,3 +61,14 @@ def registered_addon():
     yield
     if registered:
         gesture3d_addon.unregister()
+
+
+def search_energy_problem(sk, model, drawing, scale, opts):
+    """``(problem, energy)`` for a hop-move test: the fit's ``_Problem`` of ``drawing`` and
+    the energy its basin-hop moves check, ``energy(deltas, t)`` at ``opts.search_sigma``."""
+    from gesture3d_addon.core.fitting import fit as F
+    prob = F._Problem(sk, model, drawing, scale, opts)
+
+    def energy(d, t):
+        return prob.energy_at(d, t, opts.search_sigma)
+    return prob, energy

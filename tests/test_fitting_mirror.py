@@ -3,6 +3,7 @@
 limbs over from the other lists' fits (fit._cross_grafted)."""
 import numpy as np
 
+from conftest import search_energy_problem
 from gesture3d_addon.core.fitting import FitOptions, fit as F
 from gesture3d_addon.core.fitting.mesh import render_contour_drawing
 from gesture3d_addon.core.fitting.search import mirror_chain_pairs, mirrored_limb_copies
@@ -31,6 +32,20 @@ def _posed(sk, turns):
         for b in _below(sk, name):
             d[b] = g @ d[b]
     return propagate_deltas(sk, d)
+
+
+def _arms(left_turn_deg, left_bend_deg):
+    """Both arms forward with bent elbows: the right one turned 60 deg and bent 40 deg,
+    the left one as given (the ``_posed`` turns)."""
+    return {"upperarm.r": [0.0, 0.0, np.radians(-60.0)], "lowerarm.r": [np.radians(40.0), 0.0, 0.0],
+            "upperarm.l": [0.0, 0.0, np.radians(left_turn_deg)],
+            "lowerarm.l": [np.radians(left_bend_deg), 0.0, 0.0]}
+
+
+def _drawn(sk, turns, scale):
+    """``(deltas, drawing)``: the ``_posed`` pose and its rendered contours."""
+    truth = _posed(sk, turns)
+    return truth, render_contour_drawing(sk, truth, np.zeros(3), scale)
 
 
 def _pair_index(model, sk, pairs, first_bone):
@@ -69,18 +84,11 @@ def test_mirror_copy_fit_brings_a_wrong_limb_to_its_mirrored_partner(knight_rig)
     left arm's strokes and lowers the energy; at the true pose nothing is taken."""
     sk, g, model = knight_rig
     scale = 0.005
-    arms = {"upperarm.r": [0.0, 0.0, np.radians(-60.0)], "lowerarm.r": [np.radians(40.0), 0.0, 0.0],
-            "upperarm.l": [0.0, 0.0, np.radians(55.0)], "lowerarm.l": [np.radians(45.0), 0.0, 0.0]}
-    truth = _posed(sk, arms)
-    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
-    wrong = dict(arms, **{"upperarm.l": [0.0, 0.0, np.radians(-80.0)]})     # swung back
-    start = _posed(sk, wrong)
+    arms = _arms(left_turn_deg=55.0, left_bend_deg=45.0)
+    truth, drawing = _drawn(sk, arms, scale)
+    start = _posed(sk, dict(arms, **{"upperarm.l": [0.0, 0.0, np.radians(-80.0)]}))  # swung back
     opts = FitOptions(mirror_copies=2)
-    prob = F._Problem(sk, model, drawing, scale, opts)
-
-    def energy(d, t):
-        return prob.energy_at(d, t, opts.search_sigma)
-
+    prob, energy = search_energy_problem(sk, model, drawing, scale, opts)
     t = np.zeros(3)
     pairs = mirror_chain_pairs(model, sk)
     e_start = prob.energy_at(start, t)
@@ -108,10 +116,8 @@ def test_cross_grafts_take_the_limb_another_list_got_right(knight_rig):
     ends lower, with both arms on their strokes; a donor that is no better changes nothing."""
     sk, g, model = knight_rig
     scale = 0.005
-    arms = {"upperarm.r": [0.0, 0.0, np.radians(-60.0)], "lowerarm.r": [np.radians(40.0), 0.0, 0.0],
-            "upperarm.l": [0.0, 0.0, np.radians(30.0)], "lowerarm.l": [np.radians(70.0), 0.0, 0.0]}
-    truth = _posed(sk, arms)
-    drawing = render_contour_drawing(sk, truth, np.zeros(3), scale)
+    arms = _arms(left_turn_deg=30.0, left_bend_deg=70.0)
+    truth, drawing = _drawn(sk, arms, scale)
     winner = _posed(sk, dict(arms, **{"upperarm.l": [0.0, 0.0, np.radians(-80.0)]}))
     # the other fit: its right arm swung back, its left arm near the drawn one (6 deg off)
     other = _posed(sk, dict(arms, **{"upperarm.r": [0.0, 0.0, np.radians(80.0)],

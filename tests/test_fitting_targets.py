@@ -1,6 +1,7 @@
 """The basin hop's stroke-target move (core/fitting/targets.py)."""
 import numpy as np
 
+from conftest import search_energy_problem
 from gesture3d_addon.core.fitting import FitOptions, fit as F
 from gesture3d_addon.core.fitting.mesh import project, render_contour_drawing, skin, slot_transforms
 from gesture3d_addon.core.fitting.search import limb_chains
@@ -94,11 +95,7 @@ def test_stroke_target_move_brings_a_hidden_arm_onto_its_drawn_hand(knight_rig):
     start[below] = axis_angle_to_matrix(np.array([0.0, 0.0, np.radians(100.0)]))   # arm back
     start = propagate_deltas(sk, start)
     opts = FitOptions(stroke_targets=2)
-    prob = F._Problem(sk, model, drawing, scale, opts)
-
-    def energy(d, t):
-        return prob.energy_at(d, t, opts.search_sigma)
-
+    prob, energy = search_energy_problem(sk, model, drawing, scale, opts)
     t = np.zeros(3)
     e0 = energy(start, t)
     d1, t1, e1 = F._stroke_target_move(prob, start, t, None, limb_chains(model)[0], energy, opts)
