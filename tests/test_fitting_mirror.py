@@ -6,7 +6,7 @@ import numpy as np
 from conftest import search_energy_problem
 from gesture3d_addon.core.fitting import FitOptions, fit as F
 from gesture3d_addon.core.fitting.mesh import render_contour_drawing
-from gesture3d_addon.core.fitting.search import mirror_chain_pairs, mirrored_limb_copies
+from gesture3d_addon.core.fitting.search import mid_plane_normal, mirror_chain_pairs, mirrored_limb_copies
 from gesture3d_addon.core.kinematics import forward_kinematics, joint_positions, propagate_deltas
 from gesture3d_addon.core.rotations import axis_angle_to_matrix
 
@@ -76,6 +76,27 @@ def test_mirrored_copy_puts_the_limb_where_its_partner_is_mirrored(knight_rig):
     left = set(_below(sk, "upperarm.l"))
     others = [b for b in range(sk.n_bones) if b not in left]
     np.testing.assert_allclose(left_from_right[others], d[others], atol=1e-12)
+
+
+def test_the_mid_plane_is_the_rest_poses_left_right_plane(knight_rig):
+    """Every pair's offset counts the same way: a pair lists its lower bone index first,
+    the left arm of the Knight but its right leg, and the Fox's right foreleg but its left
+    hind leg (their offsets cancel when summed as listed)."""
+    import bpy
+    from conftest import FOX
+    from gesture3d_addon.blender.character import find_armature, import_character, skeleton_from_armature
+    from gesture3d_addon.core.fitting import build_skin_model
+    sk, g, model = knight_rig
+    n = mid_plane_normal(model, sk, mirror_chain_pairs(model, sk))
+    np.testing.assert_allclose(np.abs(n), [1.0, 0.0, 0.0], atol=1e-6)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    fox = skeleton_from_armature(find_armature(import_character(FOX)))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    fox_model = build_skin_model(fox)
+    pairs = mirror_chain_pairs(fox_model, fox)
+    assert len(pairs) == 2
+    n = mid_plane_normal(fox_model, fox, pairs)
+    np.testing.assert_allclose(np.abs(n), [1.0, 0.0, 0.0], atol=1e-3)
 
 
 def test_mirror_copy_fit_brings_a_wrong_limb_to_its_mirrored_partner(knight_rig):

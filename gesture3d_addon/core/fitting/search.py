@@ -520,6 +520,18 @@ def swapped_limbs(model, skeleton, deltas, pairs):
     return propagate_deltas(skeleton, new)
 
 
+def mid_plane_normal(model, skeleton, pairs) -> np.ndarray:
+    """``(3,)`` unit normal of the character's left/right mid-plane in its rest pose: the
+    mean offset between the rest heads of each pair's first bones (:func:`mirror_chain_pairs`),
+    each taken in the sense of the first pair's (a pair lists the lower bone index first,
+    which is the left limb of one pair and the right of another)."""
+    pb = model.posing_bones
+    heads = skeleton.rest_heads
+    offsets = [heads[pb[a[0]]] - heads[pb[b[0]]] for a, b in pairs]
+    side = np.sum([o if o @ offsets[0] >= 0 else -o for o in offsets], axis=0)
+    return side / max(np.linalg.norm(side), 1e-12)
+
+
 def mirrored_limb_copies(model, skeleton, deltas, pairs):
     """``[deltas, ...]``: for each pair ``(chain_a, chain_b)`` of :func:`mirror_chain_pairs`,
     the pose with chain b bent as chain a, mirrored, and the one with a bent as b. Each
@@ -529,9 +541,7 @@ def mirrored_limb_copies(model, skeleton, deltas, pairs):
     if not pairs:
         return []
     pb = model.posing_bones
-    heads = skeleton.rest_heads
-    side = np.sum([heads[pb[a[0]]] - heads[pb[b[0]]] for a, b in pairs], axis=0)
-    n = side / max(np.linalg.norm(side), 1e-12)
+    n = mid_plane_normal(model, skeleton, pairs)
     reflect = np.eye(3) - 2.0 * np.outer(n, n)
     out = []
     for ch_a, ch_b in pairs:
