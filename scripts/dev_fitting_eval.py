@@ -659,7 +659,12 @@ benchmark's fit, as in session 17):
       with `--methods gesture3d_fit --cases '*_clean' --no-sheets --no-cli` at 8d03ffe and
       7c0524b one after the other: 7.66 / 8.63 s median, per-drawing ratio 1.11 (the fit
       1.14, the unchanged matcher 1.04: the hour's drift); the full run's clean 7.54 s
-      against that 7.66 s shows how much an hour moves it. About a tenth more time
+      against that 7.66 s shows how much an hour moves it. About a tenth more time.
+      Every number above was measured with a bug in the Fox's copies: its two pairs'
+      offsets cancelled in the mid-plane's normal, so its limbs were reflected through an
+      arbitrary plane (the copies were still only kept when the energy fell). Fixed in
+      b9094da (search.mid_plane_normal); `make benchmark` and `make benchmark-holdout` were
+      re-run there (BENCHMARKS.md, benchmarks/holdout/REPORT.md), the dev evals were not
 """
 
 import argparse
