@@ -122,11 +122,12 @@ class FitOptions:
                                         # winning fit taken over from the other lists' fits when
                                         # the energy is lower, then a full refit, kept when lower
                                         # (_cross_grafted). Both moves only ever lower the energy;
-                                        # together (dev eval, session 18) successes 33 -> 37 of 93
-                                        # on the benchmark, 22 -> 22 of 54 held out, PCK@0.05 up
-                                        # on all four sets (held out clean 0.880 -> 0.894,
-                                        # perturbed 0.788 -> 0.816); the solve ~11% slower
-                                        # (same-hour A/B on the clean drawings)
+                                        # together (dev eval, session 18, before the Fox's
+                                        # mid-plane fix) successes 33 -> 37 of 93 on the
+                                        # benchmark, 22 -> 22 of 54 held out, PCK@0.05 up on all
+                                        # four sets (held out clean 0.880 -> 0.894, perturbed
+                                        # 0.788 -> 0.816); the solve ~11% slower (same-hour A/B
+                                        # on the clean drawings)
     stub_tolerance: float = 0.01        # last step: a limb's stub bones (KayKit wrists and hands,
                                         # hinges.stub_slots) go back to their rest bend when the
                                         # energy rises less than this (negative: off)
