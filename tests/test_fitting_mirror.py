@@ -148,7 +148,7 @@ def test_cross_grafts_take_the_limb_another_list_got_right(knight_rig):
     t = np.zeros(3)
     e_winner = prob.energy_at(winner, t)
     best = F.FitResult(winner.copy(), t.copy(), np.zeros((1, 3)), e_winner)
-    F._cross_grafted(sk, g, drawing, scale, best, [other], opts)
+    F._cross_grafted(prob, g, best, [other])
     assert best.energy < e_winner and best.energy == prob.energy_at(best.deltas, best.root_translation)
     H = drawing.diagonal()
     arm_bones = _below(sk, "upperarm.l") + _below(sk, "upperarm.r")
@@ -164,5 +164,5 @@ def test_cross_grafts_take_the_limb_another_list_got_right(knight_rig):
     np.testing.assert_allclose(best.joints_3d, joint_positions(sk, g, best.deltas, best.root_translation))
     # a donor no better than the winner anywhere: the winner stays exactly as it is
     same = F.FitResult(truth.copy(), t.copy(), np.zeros((1, 3)), prob.energy_at(truth, t))
-    F._cross_grafted(sk, g, drawing, scale, same, [winner], opts)
+    F._cross_grafted(prob, g, same, [winner])
     assert np.array_equal(same.deltas, truth)

@@ -751,18 +751,20 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
         if r is not best:
             for key, v in r.timings.items():
                 best.timings[key] = best.timings.get(key, 0.0) + v
-    if opts.cross_grafts and len(results) > 1:
+    cross = opts.cross_grafts and len(results) > 1
+    if cross or opts.undrawn_support >= 0:
+        # the steps after the choice share one problem (and its kept energies)
+        problem = _Problem(skeleton, skin_model_for(skeleton), drawing, scale, opts)
+    if cross:
         # the funnels often get different limbs right: the winner takes the others' limbs
         t_c = time.perf_counter()
-        _cross_grafted(skeleton, graph, drawing, scale, best,
-                       [r.deltas for r in results if r is not best], opts)
+        _cross_grafted(problem, graph, best, [r.deltas for r in results if r is not best])
         best.timings["cross"] = time.perf_counter() - t_c
         best.timings["total"] = best.timings.get("total", 0.0) + best.timings["cross"]
     if opts.undrawn_support >= 0:
         # after the choice between the lists: restoring a part adds outline on empty paper,
         # which must not count against the list whose fit hid it
         t_u = time.perf_counter()
-        problem = _Problem(skeleton, skin_model_for(skeleton), drawing, scale, opts)
         d, e, restored = restore_undrawn_limbs(
             problem, best.deltas, best.root_translation, support_ratio=opts.undrawn_support,
             max_drawing_rise=opts.undrawn_drawing_rise, max_energy_rise=opts.undrawn_energy_rise)
@@ -982,11 +984,7 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
                                          max_edges=opts.search_max_edges,
                                          visibility=opts.search_visibility, beam=opts.search_beam)
             d, t = search(d, t, rolls_deg=(0.0,))
-            hop = _Run(problem, d, t)
-            hop.set_visibility(opts.visibility)
-            hop.iterate(opts.iterations)
-            hop.settle()
-            return hop, exchanged
+            return _full_refit(problem, d, t), exchanged
 
         def hop_rounds(with_exchanges):
             """Up to ``hop_rounds`` hops from the best fit, each kept while it lowers the
@@ -1094,20 +1092,19 @@ def _refit_best(problem: _Problem, poses, t, energy, n_refits, e_cur, best, opts
     return best
 
 
-def _cross_grafted(skeleton, graph, drawing, scale, best: FitResult, donors, opts: FitOptions):
+def _cross_grafted(problem: _Problem, graph, best: FitResult, donors):
     """Update ``best`` (the winning list's fit) in place when limbs of the other lists'
     fits lower its energy: each limb chain in turn is taken over from each of ``donors``
     (deltas (B, 3, 3); :func:`.search.grafted_limbs`, relative to its parent) and kept
     when the search energy (``search_sigma``) is lower; a changed pose is refitted
-    ``iterations`` LM iterations, its stubs straightened (:func:`_straighten_stubs`), and
-    it replaces ``best`` when its energy is below ``best.energy``."""
+    (:func:`_full_refit`), its stubs straightened (:func:`_straighten_stubs`), and it
+    replaces ``best`` when its energy is below ``best.energy``."""
     from .search import grafted_limbs, least_energy, limb_chains
 
-    model = skin_model_for(skeleton)
-    problem = _Problem(skeleton, model, drawing, scale, opts)
+    model, skeleton, sigma = problem.m, problem.sk, problem.o.search_sigma
 
     def energy(d, t):
-        return problem.energy_at(d, t, opts.search_sigma)
+        return problem.energy_at(d, t, sigma)
 
     d, t, e_cur = best.deltas, best.root_translation, None
     for ch in limb_chains(model)[0]:
@@ -1115,10 +1112,7 @@ def _cross_grafted(skeleton, graph, drawing, scale, best: FitResult, donors, opt
         (d, t), e_cur = least_energy(poses, energy, e_cur)
     if d is best.deltas:
         return
-    run = _Run(problem, d, t)
-    run.set_visibility(opts.visibility)
-    run.iterate(opts.iterations)
-    run.settle()
+    run = _full_refit(problem, d, t)
     d, e = _straighten_stubs(problem, run.d, run.t, run.eval_energy())
     if e < best.energy - 1e-9:
         best.deltas, best.root_translation, best.energy = d, run.t, float(e)
@@ -1138,11 +1132,18 @@ def _mirror_copy_fit(problem: _Problem, deltas, t, e_best, pairs, energy, opts: 
                        opts)
     if copy is None:
         return None
-    run = _Run(problem, copy[1], copy[2])
-    run.set_visibility(opts.visibility)
-    run.iterate(opts.iterations)
-    run.settle()
+    run = _full_refit(problem, copy[1], copy[2])
     return run if run.eval_energy() < e_best - 1e-9 else None
+
+
+def _full_refit(problem: _Problem, deltas, t) -> _Run:
+    """The :class:`_Run` from ``(deltas, t)`` after ``iterations`` LM iterations with
+    visibility, returned to its start when it ended above it (a basin hop's refit)."""
+    run = _Run(problem, deltas, t)
+    run.set_visibility(problem.o.visibility)
+    run.iterate(problem.o.iterations)
+    run.settle()
+    return run
 
 
 def _straighten_stubs(problem: _Problem, deltas, t, e_best):
