@@ -72,3 +72,30 @@ def search_energy_problem(sk, model, drawing, scale, opts):
     def energy(d, t):
         return prob.energy_at(d, t, opts.search_sigma)
     return prob, energy
+
+
+def bones_below(sk, name):
+    """The bone ``name`` and every bone below it (skeleton indices)."""
+    top = sk.index(name)
+    out = []
+    for b in range(sk.n_bones):
+        p = b
+        while p >= 0 and p != top:
+            p = sk.parents[p]
+        if p == top:
+            out.append(b)
+    return out
+
+
+def posed_from_bind(sk, turns):
+    """Bind-pose deltas with each ``{bone: rotation vector (3,), radians}`` turning its
+    subtree (world frame), in the order given."""
+    import numpy as np
+    from gesture3d_addon.core.kinematics import propagate_deltas
+    from gesture3d_addon.core.rotations import axis_angle_to_matrix
+    d = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    for name, rv in turns.items():
+        g = axis_angle_to_matrix(np.asarray(rv, float))
+        for b in bones_below(sk, name):
+            d[b] = g @ d[b]
+    return propagate_deltas(sk, d)

@@ -3,48 +3,24 @@
 limbs over from the other lists' fits (fit._cross_grafted)."""
 import numpy as np
 
-from conftest import search_energy_problem
+from conftest import bones_below, posed_from_bind, search_energy_problem
 from gesture3d_addon.core.fitting import FitOptions, fit as F
 from gesture3d_addon.core.fitting.mesh import render_contour_drawing
 from gesture3d_addon.core.fitting.search import mid_plane_normal, mirror_chain_pairs, mirrored_limb_copies
-from gesture3d_addon.core.kinematics import forward_kinematics, joint_positions, propagate_deltas
-from gesture3d_addon.core.rotations import axis_angle_to_matrix
-
-
-def _below(sk, name):
-    """The bone ``name`` and every bone below it."""
-    top = sk.index(name)
-    out = []
-    for b in range(sk.n_bones):
-        p = b
-        while p >= 0 and p != top:
-            p = sk.parents[p]
-        if p == top:
-            out.append(b)
-    return out
-
-
-def _posed(sk, turns):
-    """Bind pose with each ``{bone: rotation vector (3,), radians}`` turning its subtree."""
-    d = np.tile(np.eye(3), (sk.n_bones, 1, 1))
-    for name, rv in turns.items():
-        g = axis_angle_to_matrix(np.asarray(rv, float))
-        for b in _below(sk, name):
-            d[b] = g @ d[b]
-    return propagate_deltas(sk, d)
+from gesture3d_addon.core.kinematics import forward_kinematics, joint_positions
 
 
 def _arms(left_turn_deg, left_bend_deg):
     """Both arms forward with bent elbows: the right one turned 60 deg and bent 40 deg,
-    the left one as given (the ``_posed`` turns)."""
+    the left one as given (the ``posed_from_bind`` turns)."""
     return {"upperarm.r": [0.0, 0.0, np.radians(-60.0)], "lowerarm.r": [np.radians(40.0), 0.0, 0.0],
             "upperarm.l": [0.0, 0.0, np.radians(left_turn_deg)],
             "lowerarm.l": [np.radians(left_bend_deg), 0.0, 0.0]}
 
 
 def _drawn(sk, turns, scale):
-    """``(deltas, drawing)``: the ``_posed`` pose and its rendered contours."""
-    truth = _posed(sk, turns)
+    """``(deltas, drawing)``: the ``posed_from_bind`` pose and its rendered contours."""
+    truth = posed_from_bind(sk, turns)
     return truth, render_contour_drawing(sk, truth, np.zeros(3), scale)
 
 
@@ -56,7 +32,7 @@ def _pair_index(model, sk, pairs, first_bone):
 def test_mirrored_copy_puts_the_limb_where_its_partner_is_mirrored(knight_rig):
     sk, g, model = knight_rig
     # the right arm raised forward and bent at the elbow; the left arm down by the side
-    d = _posed(sk, {"upperarm.r": [0.0, 0.0, np.radians(-60.0)],
+    d = posed_from_bind(sk, {"upperarm.r": [0.0, 0.0, np.radians(-60.0)],
                     "lowerarm.r": [np.radians(40.0), 0.0, 0.0],
                     "upperarm.l": [0.0, np.radians(70.0), 0.0]})
     pairs = mirror_chain_pairs(model, sk)
@@ -73,7 +49,7 @@ def test_mirrored_copy_puts_the_limb_where_its_partner_is_mirrored(knight_rig):
         np.testing.assert_allclose(heads[bl], h0[br] * flip, atol=1e-9)
         np.testing.assert_allclose(tails[bl], t0[br] * flip, atol=1e-9)
     # the partner and every bone outside the copied limb keep their rotations
-    left = set(_below(sk, "upperarm.l"))
+    left = set(bones_below(sk, "upperarm.l"))
     others = [b for b in range(sk.n_bones) if b not in left]
     np.testing.assert_allclose(left_from_right[others], d[others], atol=1e-12)
 
@@ -107,7 +83,7 @@ def test_mirror_copy_fit_brings_a_wrong_limb_to_its_mirrored_partner(knight_rig)
     scale = 0.005
     arms = _arms(left_turn_deg=55.0, left_bend_deg=45.0)
     truth, drawing = _drawn(sk, arms, scale)
-    start = _posed(sk, dict(arms, **{"upperarm.l": [0.0, 0.0, np.radians(-80.0)]}))  # swung back
+    start = posed_from_bind(sk, dict(arms, **{"upperarm.l": [0.0, 0.0, np.radians(-80.0)]}))  # swung back
     opts = FitOptions(mirror_copies=2)
     prob, energy = search_energy_problem(sk, model, drawing, scale, opts)
     t = np.zeros(3)
@@ -116,7 +92,7 @@ def test_mirror_copy_fit_brings_a_wrong_limb_to_its_mirrored_partner(knight_rig)
     run = F._mirror_copy_fit(prob, start, t, e_start, pairs, energy, opts)
     assert run is not None and run.eval_energy() < e_start
     H = drawing.diagonal()
-    left = _below(sk, "upperarm.l")
+    left = bones_below(sk, "upperarm.l")
 
     def left_error(d, tt):
         h, tl = forward_kinematics(sk, d, tt)
@@ -139,9 +115,9 @@ def test_cross_grafts_take_the_limb_another_list_got_right(knight_rig):
     scale = 0.005
     arms = _arms(left_turn_deg=30.0, left_bend_deg=70.0)
     truth, drawing = _drawn(sk, arms, scale)
-    winner = _posed(sk, dict(arms, **{"upperarm.l": [0.0, 0.0, np.radians(-80.0)]}))
+    winner = posed_from_bind(sk, dict(arms, **{"upperarm.l": [0.0, 0.0, np.radians(-80.0)]}))
     # the other fit: its right arm swung back, its left arm near the drawn one (6 deg off)
-    other = _posed(sk, dict(arms, **{"upperarm.r": [0.0, 0.0, np.radians(80.0)],
+    other = posed_from_bind(sk, dict(arms, **{"upperarm.r": [0.0, 0.0, np.radians(80.0)],
                                      "upperarm.l": [0.0, 0.0, np.radians(36.0)]}))
     opts = FitOptions(cross_grafts=True)
     prob = F._Problem(sk, model, drawing, scale, opts)
@@ -151,7 +127,7 @@ def test_cross_grafts_take_the_limb_another_list_got_right(knight_rig):
     F._cross_grafted(prob, g, best, [other])
     assert best.energy < e_winner and best.energy == prob.energy_at(best.deltas, best.root_translation)
     H = drawing.diagonal()
-    arm_bones = _below(sk, "upperarm.l") + _below(sk, "upperarm.r")
+    arm_bones = bones_below(sk, "upperarm.l") + bones_below(sk, "upperarm.r")
 
     def arm_error(d, tt):
         h, tl = forward_kinematics(sk, d, tt)

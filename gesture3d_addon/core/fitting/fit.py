@@ -82,6 +82,7 @@ class FitOptions:
     search_visibility: bool = True      # limb contour hidden by the rest of the body is not scored
     search_verify: int = 4              # the search's best proposals per step checked with the data energy (0: none)
     search_sigma: float = 0.03          # Geman–McClure scale of that check
+    search_coverage: float = 1.0        # the search's coverage radius, × its tau (5% of H)
     search_beam: int = 8                # first-bone directions searched further (0: all, jointly)
     hop_rounds: int = 2                 # limb search + fit again from the best fit, kept when lower
     hop_swaps: bool = True              # ... after trying left/right limb swaps
@@ -145,6 +146,16 @@ class FitOptions:
                                         # costs accuracy on the held-out drawings, and the
                                         # restarts then wait for the first list (slower on 2
                                         # cores; fit_pose_to_drawing's docstring)
+    coverage_moves: int = 0             # after the hops (0: off): the limb search's proposals
+                                        # at a tight coverage radius (coverage_move_radius ×
+                                        # tau) for every limb, this many of least energy
+                                        # refitted (target_iterations), the best refitted in
+                                        # full and kept when lower. Clean dev eval: PCK and
+                                        # angles better, successes unchanged, slower: off
+    coverage_move_radius: float = 0.33
+    coverage_move_beam: int = 8         # the move's search beam (0: both bones jointly)
+    hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
+                                        # radius (None: search_coverage)
 
 
 @dataclass
@@ -802,13 +813,14 @@ def _start_search(problem: _Problem, drawing, opts: FitOptions):
         def energy(d, t):
             return problem.energy_at(d, t, opts.search_sigma)
 
-    def search(d, t, verified=True, rolls_deg=opts.search_rolls_deg):
+    def search(d, t, verified=True, rolls_deg=opts.search_rolls_deg, coverage=opts.search_coverage):
         return search_limbs(problem, d, t, field, *opts.search_dirs,
                             turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
                             rolls_deg=rolls_deg, max_edges=opts.search_max_edges,
                             visibility=opts.search_visibility and verified,
                             energy=energy if verified else None,
-                            n_verify=max(opts.search_verify, 1), beam=opts.search_beam)
+                            n_verify=max(opts.search_verify, 1), beam=opts.search_beam,
+                            coverage=coverage)
     return field, energy, search
 
 
@@ -857,7 +869,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
     short refit) and depth flips checked with the energy, left and right limbs searched
     together (and with ``stroke_targets``, limb ends put on drawn strokes the pose leaves
     unexplained, :func:`_stroke_target_move`), the limb search, a full refit, kept while it
-    lowers the energy. With ``mirror_copies``, each limb bent as its left/right partner,
+    lowers the energy. With ``coverage_moves``, the limb search's proposals at a tighter
+    coverage radius are refitted from the best pose (:func:`_coverage_move_fit`). With
+    ``mirror_copies``, each limb bent as its left/right partner,
     mirrored, is tried from the best pose (:func:`_mirror_copy_fit`). The lowest energy
     wins; last, its stub bones (wrists, hands) go back to their rest bend where the energy
     allows (:func:`_straighten_stubs`).
@@ -906,6 +920,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
         partner_chains = mirror_chain_pairs(model, skeleton)
         pairs = partner_chains if opts.hop_swaps else []
         chains = limb_chains(model)[0]
+        hop_coverage = (opts.search_coverage if opts.hop_search_coverage is None
+                        else opts.hop_search_coverage)
 
         def hop_round(pool, best, with_exchanges):
             """One basin hop from ``pool[best]`` (the other runs of ``pool`` lend limbs):
@@ -982,8 +998,9 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
                                          turn_cost=opts.search_turn_cost,
                                          depth_cost=opts.search_depth_cost,
                                          max_edges=opts.search_max_edges,
-                                         visibility=opts.search_visibility, beam=opts.search_beam)
-            d, t = search(d, t, rolls_deg=(0.0,))
+                                         visibility=opts.search_visibility, beam=opts.search_beam,
+                                         coverage=hop_coverage)
+            d, t = search(d, t, rolls_deg=(0.0,), coverage=hop_coverage)
             return _full_refit(problem, d, t), exchanged
 
         def hop_rounds(with_exchanges):
@@ -1017,6 +1034,13 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
             runs.append(hop)
             energies.append(e)
             best = len(runs) - 1
+        if opts.coverage_moves > 0 and energy is not None:
+            run = _coverage_move_fit(problem, field, runs[best].d, runs[best].t, energies[best],
+                                     energy, opts)
+            if run is not None:
+                runs.append(run)
+                energies.append(run.eval_energy())
+                best = len(runs) - 1
         if opts.mirror_copies > 0 and partner_chains and energy is not None:
             # last, from the best fit: each limb bent as its partner, mirrored (poses are
             # often near-symmetric, paper §7, and a partner on its strokes shows where the
@@ -1117,6 +1141,29 @@ def _cross_grafted(problem: _Problem, graph, best: FitResult, donors):
     if e < best.energy - 1e-9:
         best.deltas, best.root_translation, best.energy = d, run.t, float(e)
         best.joints_3d = joint_positions(skeleton, graph, d, run.t)
+
+
+def _coverage_move_fit(problem: _Problem, field, deltas, t, e_best, energy, opts: FitOptions):
+    """A refitted :class:`_Run` whose energy (``sigma_eval``) is below ``e_best``, or None:
+    each limb of ``(deltas, t)`` turned to the limb search's best proposals when its
+    coverage term counts a drawn stroke as explained only by contour within
+    ``coverage_move_radius`` × tau (:func:`.search.limb_proposals`; the search's own radius
+    lets a limb hide behind the body next to the strokes of a hand drawn in front of it);
+    the ``coverage_moves`` of least ``energy`` refitted (:func:`_refit_best`), and the
+    lowest of them, when below the pose's ``energy``, refitted in full."""
+    from .search import limb_proposals
+
+    poses = limb_proposals(problem, deltas, t, field, n_per_chain=max(opts.search_verify, 1),
+                           n_dir1=opts.search_dirs[0], n_dir2=opts.search_dirs[1],
+                           turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
+                           max_edges=opts.search_max_edges, visibility=opts.search_visibility,
+                           beam=opts.coverage_move_beam, coverage=opts.coverage_move_radius)
+    moved = _refit_best(problem, poses, t, energy, opts.coverage_moves, energy(deltas, t), None,
+                        opts)
+    if moved is None:
+        return None
+    run = _full_refit(problem, moved[1], moved[2])
+    return run if run.eval_energy() < e_best - 1e-9 else None
 
 
 def _mirror_copy_fit(problem: _Problem, deltas, t, e_best, pairs, energy, opts: FitOptions):

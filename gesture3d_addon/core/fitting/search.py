@@ -262,12 +262,14 @@ def _search_parts(problem, max_edges):
     return problem._search_cache
 
 
-def _coverage_grid(problem, tau):
+def _coverage_grid(problem, tau, radius=None):
     """``(q (N, 2), weights (N,), lower corner (2,), cell, (rows, cols))``: the drawing
-    samples and the raster the search's coverage term counts them on (cells of tau/2)."""
+    samples (each weighing its length in units of tau) and the raster the search's
+    coverage term counts them on, cells of ``radius / 2`` (None: tau): a sample is covered
+    by contour passing within about ``radius``."""
     q = problem.q
     q_w = np.full(len(q), problem.step / tau)
-    cell = tau / 2
+    cell = (tau if radius is None else radius) / 2
     qlo = q.min(axis=0) - 2 * tau
     shape = (int(np.ceil((q[:, 1].max() + 2 * tau - qlo[1]) / cell)) + 1,
              int(np.ceil((q[:, 0].max() + 2 * tau - qlo[0]) / cell)) + 1)
@@ -307,7 +309,7 @@ def _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid, dirs,
             d_rest, _ = cKDTree(pts[rest]).query(q)
         else:
             d_rest = np.full(len(q), np.inf)
-        un = d_rest > tau
+        un = d_rest > 2 * cell          # samples the rest leaves beyond the coverage radius
         cov = (q[un], q_w[un], qlo, cell, shape)
     Y = posed[part.verts]                                   # (n, 3)
     k1 = ch[0]
@@ -367,7 +369,7 @@ def _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid, dirs,
 def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
                  two_sided=True, translate=True, turn_cost=0.5, passes=2, depth_cost=0.0,
                  rolls_deg=(-90, -60, -30, 0, 30, 60, 90), max_edges=400, visibility=True,
-                 energy=None, n_verify=6, beam=0):
+                 energy=None, n_verify=6, beam=0, coverage=1.0):
     """Improve the pose ``(deltas, t)`` limb by limb (see module doc). Returns new
     ``(deltas, t)``.
 
@@ -378,6 +380,9 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         least energy is kept — the current one included, so a step never makes it worse
     beam : 0 searches a limb's first two bones jointly (``n_dir1 × n_dir2`` candidates);
         else the first bone alone, then both below its ``beam`` best directions
+    coverage : the coverage radius in units of tau: a drawing sample the rest of the body
+        leaves farther than this is unexplained, and costs unless the candidate's contour
+        passes about as near
     """
     from .mesh import skin, slot_transforms
 
@@ -390,7 +395,7 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
     e_cur = None                     # energy of the current pose, once computed
 
     # Torso placement: 2D translation grid, two-sided score against all drawing samples.
-    grid = _coverage_grid(problem, tau)
+    grid = _coverage_grid(problem, tau, coverage * tau)
     R, T, heads = slot_transforms(m, sk, deltas, t)
     posed = skin(m, R, T)
     if translate and len(torso_part.verts):
@@ -441,9 +446,38 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
     return deltas, t
 
 
+def limb_proposals(problem, deltas, t, field, n_per_chain=4, n_dir1=48, n_dir2=14,
+                   tau_frac=0.05, turn_cost=0.5, depth_cost=0.0, max_edges=100000,
+                   visibility=True, beam=8, coverage=1.0):
+    """``[deltas (B, 3, 3), ...]``: the pose ``(deltas, t)`` with one limb chain turned to
+    each of the search's ``n_per_chain`` best proposals for it (:func:`search_limbs`'
+    score at this pose, the other limbs as they are; arguments as there), chain by chain.
+    Unchecked: for a caller that refits them (a proposal is often only near its basin)."""
+    from .mesh import skin, slot_transforms
+
+    m, sk, s = problem.m, problem.sk, problem.s
+    tau = tau_frac * problem.H
+    chains, parts, _ = _search_parts(problem, max_edges)
+    grid = _coverage_grid(problem, tau, coverage * tau)
+    dirs = (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
+    deltas = np.array(deltas, float)
+    R, T, heads = slot_transforms(m, sk, deltas, t)
+    posed = skin(m, R, T)
+    out = []
+    for ch in chains:
+        part = parts[ch[0]]
+        if len(part.verts) == 0:
+            continue
+        picks = _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid, dirs,
+                                 turn_cost, depth_cost, beam, n_per_chain, visibility, True)
+        k2 = ch[1] if len(ch) >= 2 else None
+        out += [_turn_chain(m, sk, deltas, ch[0], k2, g1, g2) for g1, g2 in picks]
+    return out
+
+
 def search_limb_pairs(problem, deltas, t, field, pairs, energy, n_keep=4, n_dir1=48, n_dir2=14,
                       tau_frac=0.05, turn_cost=0.5, depth_cost=0.0, max_edges=100000,
-                      visibility=True, beam=8):
+                      visibility=True, beam=8, coverage=1.0):
     """Mirror-paired limbs searched together (the two limbs' strokes assigned jointly): each
     limb's ``n_keep`` best proposals are scored with *both* limbs left out of the rest of
     the body, so either may take strokes the other covers now, and every combination
@@ -454,13 +488,14 @@ def search_limb_pairs(problem, deltas, t, field, pairs, energy, n_keep=4, n_dir1
     the rest of the body leaves unexplained count), so a limb is not drawn onto it; here
     both limbs are free at once.
 
-    pairs : ``[(chain_a, chain_b), ...]`` (:func:`mirror_chain_pairs`)"""
+    pairs : ``[(chain_a, chain_b), ...]`` (:func:`mirror_chain_pairs`); coverage as in
+    :func:`search_limbs`"""
     from .mesh import skin, slot_transforms
 
     m, sk, s = problem.m, problem.sk, problem.s
     tau = tau_frac * problem.H
     _, parts, _ = _search_parts(problem, max_edges)
-    grid = _coverage_grid(problem, tau)
+    grid = _coverage_grid(problem, tau, coverage * tau)
     dirs = (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
     deltas = np.array(deltas, float)
     e_cur = None

@@ -1,0 +1,85 @@
+"""The limb search's coverage radius (search._coverage_grid, FitOptions.search_coverage) and
+the move that refits the search's proposals at another radius (search.limb_proposals,
+fit._coverage_move_fit)."""
+import numpy as np
+
+from conftest import bones_below, posed_from_bind, search_energy_problem
+from gesture3d_addon.core.fitting import FitOptions, fit as F
+from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+from gesture3d_addon.core.fitting.search import (DistanceField, _coverage_grid, limb_chains,
+                                                 limb_proposals)
+from gesture3d_addon.core.kinematics import forward_kinematics
+
+SCALE = 0.005
+
+
+def _right_arm_forward():
+    """The right arm swung 50 deg toward the viewer, the elbow bent 80 deg (the hand in
+    front of the chest), and the same pose with that arm swung back behind the body."""
+    forward = {"upperarm.r": [0.0, 0.0, np.radians(-50.0)], "lowerarm.r": [np.radians(80.0), 0.0, 0.0]}
+    back = {"upperarm.r": [0.0, 0.0, np.radians(-80.0)]}
+    return forward, back
+
+
+def test_the_coverage_radius_sets_the_cells_not_the_weights(knight_rig):
+    sk, g, model = knight_rig
+    truth = posed_from_bind(sk, _right_arm_forward()[0])
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), SCALE)
+    prob = F._Problem(sk, model, drawing, SCALE, FitOptions())
+    tau = 0.05 * prob.H
+    q, w, lo, cell, shape = _coverage_grid(prob, tau)
+    q3, w3, lo3, cell3, shape3 = _coverage_grid(prob, tau, tau / 3)
+    assert cell == tau / 2 and np.isclose(cell3, tau / 6)
+    np.testing.assert_array_equal(w, w3)             # a sample weighs its length in tau
+    np.testing.assert_array_equal(lo, lo3)
+    assert shape3[0] > 2.5 * shape[0] and shape3[1] > 2.5 * shape[1]
+    # the default radius is the search's tau: the same grid as without one
+    assert _coverage_grid(prob, tau, 1.0 * tau)[3] == cell
+
+
+def test_limb_proposals_turn_one_limb_each(knight_rig):
+    sk, g, model = knight_rig
+    forward, back = _right_arm_forward()
+    drawing = render_contour_drawing(sk, posed_from_bind(sk, forward), np.zeros(3), SCALE)
+    start = posed_from_bind(sk, back)
+    prob = F._Problem(sk, model, drawing, SCALE, FitOptions())
+    field = DistanceField(drawing)
+    chains = limb_chains(model)[0]
+    subtrees = [set(bones_below(sk, sk.bone_names[model.posing_bones[ch[0]]])) for ch in chains]
+    for coverage in (1.0, 0.33):
+        poses = limb_proposals(prob, start, np.zeros(3), field, n_per_chain=3, coverage=coverage)
+        assert 0 < len(poses) <= 3 * len(chains)
+        for p in poses:
+            changed = set(np.flatnonzero(np.abs(p - start).max(axis=(1, 2)) > 1e-12).tolist())
+            assert changed and any(changed <= sub for sub in subtrees), changed
+
+
+def test_coverage_move_brings_a_hidden_arm_onto_its_strokes(knight_rig):
+    """The drawn right arm is in front of the chest; the pose has it swung back behind the
+    body, where the plain refit leaves it. The move's proposals, refitted, put it on its
+    strokes and lower the energy; at the true pose nothing is taken."""
+    sk, g, model = knight_rig
+    forward, back = _right_arm_forward()
+    truth = posed_from_bind(sk, forward)
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), SCALE)
+    start = posed_from_bind(sk, back)
+    opts = FitOptions(coverage_moves=4, coverage_move_radius=1.0)
+    prob, energy = search_energy_problem(sk, model, drawing, SCALE, opts)
+    field = DistanceField(drawing)
+    t = np.zeros(3)
+    H = drawing.diagonal()
+    arm = bones_below(sk, "upperarm.r")
+
+    def arm_error(d, tt):
+        h, tl = forward_kinematics(sk, d, tt)
+        ht, tlt = forward_kinematics(sk, truth, t)
+        return max(np.linalg.norm(h[arm] - ht[arm], axis=1).max(),
+                   np.linalg.norm(tl[arm] - tlt[arm], axis=1).max()) / (SCALE * H)
+
+    e_start = prob.energy_at(start, t)
+    assert arm_error(F._full_refit(prob, start, t).d, t) > 0.15    # a local fit stays behind
+    run = F._coverage_move_fit(prob, field, start, t, e_start, energy, opts)
+    assert run is not None and run.eval_energy() < e_start
+    # 0.20 H -> 0.035 H here
+    assert arm_error(start, t) > 0.15 and arm_error(run.d, run.t) < 0.06, arm_error(run.d, run.t)
+    assert F._coverage_move_fit(prob, field, truth, t, prob.energy_at(truth, t), energy, opts) is None
