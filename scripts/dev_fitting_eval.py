@@ -665,6 +665,64 @@ benchmark's fit, as in session 17):
       arbitrary plane (the copies were still only kept when the energy fell). Fixed in
       b9094da (search.mid_plane_normal); `make benchmark` and `make benchmark-holdout` were
       re-run there (BENCHMARKS.md, benchmarks/holdout/REPORT.md), the dev evals were not
+Measured 2026-12-17, session 19 (same machine; the benchmark's fit re-run first: clean
+0.900 20.4/10.2 0.860 18, as committed, fit median 8.42 s; held out clean 0.888 20.1/7.5
+0.873 12). The machine slowed during the session (the same code: knight_hit 8.4 s at the
+start, 12.8-14.7 s an hour later), so the fit medians below are not comparable:
+
+    why the KayKit arms fail: the truth's fitted arm (upper arm, forearm, wrist) put on
+      the fit and refitted 40 iterations (scratch code at the saved fits) lowers the
+      energy and passes: knight_use_item 0.087 -> 0.044 (PCK 0.90, 15.8 deg), mage_interact
+      (right arm) 0.107 -> 0.045 (0.90, 16.2), mage_use_item 0.079 -> 0.047 (1.00, 9.2),
+      barbarian_interact 0.089 -> 0.057 (1.00, 14.0). The limb search at those fits ranks
+      the candidates with both bones within 30 deg of the truth's 416th-662nd of 735 (both
+      bones jointly) and has none below its 8 best first-bone directions; its best ones
+      tuck the arm behind the body (100-160 deg off) and score 0.1-0.3 tau against 2.4-7
+      (turn cost left out): hidden contour neither costs nor earns, and the strokes of the
+      hand drawn in front of the body lie within the coverage radius (tau, 5% of H) of the
+      torso's contour, so leaving them costs nothing. At a third of the radius those
+      candidates rank 9th/16th (knight_use_item), 11th (mage_interact), 5th
+      (barbarian_interact), 385th (mage_use_item); at a quarter 3rd-4th (mage_use_item
+      202nd). Refitted in full
+      from the fit, knight_use_item's 21.9-deg candidate ends at 0.046 (0.90, 16.0 deg),
+      the search's four best at 0.062-0.081 (30-37 deg)
+    the coverage radius (FitOptions.search_coverage and the options below), clean 31
+    (PCK@0.05, angle mean/median, depth, successes):
+        search_coverage=0.33 (every search)      0.886 22.3/10.0 0.840 15 (4 gained, 7 lost;
+                                                 energy lower in 16, higher in 14)
+        search_coverage=0.25                     0.882 22.5/10.6 0.857 15
+        restart_search_coverage=0.33             0.898 19.5/ 9.0 0.868 19 (4 gained: the
+                                                 KayKit arms and cesiumman f004; 3 lost: the
+                                                 Fox and CesiumMan drawings the restart won)
+          held out clean                         0.888 20.1/7.5 0.873 12 -> 0.903 22.2/7.5
+                                                 0.868 11 (barbarian_use_item lost; energy
+                                                 higher in 9 of 18)
+        hop_search_coverage=0.33                 0.907 20.9/11.0 0.851 19 (mage_pickup gained)
+        the restart list's hops at 0.33 only     0.903 20.8/10.6 0.851 18 (scratch code)
+        coverage_moves=4 (radius 0.33, beam 8)   0.913 19.6/10.3 0.865 18 (energy lower in 5,
+                                                 higher in 2 through the lists' choice;
+                                                 knight_throw 41.6 -> 23.5 deg, no success)
+        coverage_moves=4, coverage_move_radius=0.25, coverage_move_beam=0
+                                                 0.912 19.3/10.1 0.862 18
+          held out clean                         0.874 20.5/7.5 0.863 11 (barbarian_use_item
+                                                 lost at a lower energy, 0.076 -> 0.074)
+      The lower energy of two whole fits, the benchmark's and search_coverage=0.33 (twice
+      the work), passes 21 of 31 (PCK 0.946, angle mean 17.8): the two radii reach
+      different basins, but each on its own is no better, and where one radius gets the
+      arms the other loses Fox and CesiumMan drawings. None adopted: the defaults are
+      unchanged (search_coverage 1, coverage_moves 0), and the solver computes what it did
+      (knight_hit 0.067966308249, mage_throw 0.048216511399, fox_run_f017 0.065445219879,
+      cesiumman f010 0.012817998972 before and after)
+    where a solve's time goes (single process, knight_hit, 19.2 s: matcher 2.1, limb
+      search of the starts 3.9, coarse runs 3.8, fine 1.4, hops 6.8, cross grafts 0.6):
+      1685 evaluations (308 coarse LM trials, 425 fine trials on the last occlusion map,
+      191 accepted poses with their own map and Jacobian, 738 energy checks of discrete
+      moves), 414 normal equations. An evaluation at the bind start takes 7.4-8.3 ms here
+      (occlusion map 2.1-2.3, the two nearest-sample searches 1.2-1.5 and 3.1-3.5 with the
+      k=6 re-queries of incompatible picks, the model's KD-tree 0.6); normal equations 3.4-
+      4.0 ms, Jacobian 2.0-2.3 ms. The energy checks are a third of the CPU; trial poses
+      evaluated with their own occlusion map (so an accepted one needs no second
+      evaluation) would save about 0.3 s of the 19 (425 trials +2 ms, 191 evaluations -6 ms)
 """
 
 import argparse

@@ -83,3 +83,12 @@ def test_coverage_move_brings_a_hidden_arm_onto_its_strokes(knight_rig):
     # 0.20 H -> 0.035 H here
     assert arm_error(start, t) > 0.15 and arm_error(run.d, run.t) < 0.06, arm_error(run.d, run.t)
     assert F._coverage_move_fit(prob, field, truth, t, prob.energy_at(truth, t), energy, opts) is None
+
+
+def test_restart_options_take_their_own_coverage_radius():
+    opts = FitOptions(restart_search_coverage=0.33)
+    restart = F._restart_options(opts)
+    assert restart.search_coverage == 0.33 and opts.search_coverage == 1.0
+    assert restart == FitOptions(restart_search_coverage=0.33, search_coverage=0.33)
+    default = FitOptions()
+    assert F._restart_options(default) is default

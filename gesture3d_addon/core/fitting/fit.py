@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import time
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -156,6 +156,9 @@ class FitOptions:
     coverage_move_beam: int = 8         # the move's search beam (0: both bones jointly)
     hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
                                         # radius (None: search_coverage)
+    restart_search_coverage: float | None = None   # search_coverage of the restarts' fits
+                                        # (None: the same): funnels whose searches count
+                                        # coverage differently reach different basins
 
 
 @dataclass
@@ -666,7 +669,7 @@ class FitAhead:
 
         def restart_fit(starts):
             with single_blas_thread():
-                return _fit(skeleton, graph, drawing, scale, starts, opts)
+                return _fit(skeleton, graph, drawing, scale, starts, _restart_options(opts))
         calls = [searches] + [(lambda g=g: restart_fit(g))
                               for g in self.restarts[:self.n_restart_fits]]
         self._calls = ForkedCalls(calls, fork=n_workers > 1 and (len(calls) > 1 or len(first) > 0))
@@ -750,7 +753,8 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
                 # the restarts did not wait for the first list's energy
                 results += [ahead.restart_fit(i) for i in range(ahead.n_restart_fits)]
             elif not results[0].energy < opts.restart_energy:
-                results += [_fit(skeleton, graph, drawing, scale, g, opts) for g in restarts]
+                results += [_fit(skeleton, graph, drawing, scale, g, _restart_options(opts))
+                            for g in restarts]
     finally:
         if own:
             ahead.close()
@@ -788,6 +792,13 @@ def fit_pose_to_drawing(skeleton, graph, drawing, scale, initial_poses, *, optio
     if restarts or opts.undrawn_support >= 0:
         best.timings["wall"] = time.perf_counter() - t0
     return best
+
+
+def _restart_options(opts: FitOptions) -> FitOptions:
+    """The options of the restarts' fits: ``opts`` with ``restart_search_coverage``."""
+    if opts.restart_search_coverage is None:
+        return opts
+    return replace(opts, search_coverage=opts.restart_search_coverage)
 
 
 def _options(options) -> FitOptions:
