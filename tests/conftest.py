@@ -99,3 +99,14 @@ def posed_from_bind(sk, turns):
         for b in bones_below(sk, name):
             d[b] = g @ d[b]
     return propagate_deltas(sk, d)
+
+
+def bones_error(sk, bones, deltas, t, truth, t_truth, unit):
+    """The largest distance between the heads or the tails of ``bones`` in the pose
+    ``(deltas, t)`` and in ``(truth, t_truth)``, in ``unit`` (world units per unit)."""
+    import numpy as np
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    h, tl = forward_kinematics(sk, deltas, t)
+    ht, tlt = forward_kinematics(sk, truth, t_truth)
+    return max(np.linalg.norm(h[bones] - ht[bones], axis=1).max(),
+               np.linalg.norm(tl[bones] - tlt[bones], axis=1).max()) / unit

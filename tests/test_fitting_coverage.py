@@ -3,12 +3,11 @@ the move that refits the search's proposals at another radius (search.limb_propo
 fit._coverage_move_fit)."""
 import numpy as np
 
-from conftest import bones_below, posed_from_bind, search_energy_problem
+from conftest import bones_below, bones_error, posed_from_bind, search_energy_problem
 from gesture3d_addon.core.fitting import FitOptions, fit as F
 from gesture3d_addon.core.fitting.mesh import render_contour_drawing
 from gesture3d_addon.core.fitting.search import (DistanceField, _coverage_grid, limb_chains,
                                                  limb_proposals)
-from gesture3d_addon.core.kinematics import forward_kinematics
 
 SCALE = 0.005
 
@@ -71,10 +70,7 @@ def test_coverage_move_brings_a_hidden_arm_onto_its_strokes(knight_rig):
     arm = bones_below(sk, "upperarm.r")
 
     def arm_error(d, tt):
-        h, tl = forward_kinematics(sk, d, tt)
-        ht, tlt = forward_kinematics(sk, truth, t)
-        return max(np.linalg.norm(h[arm] - ht[arm], axis=1).max(),
-                   np.linalg.norm(tl[arm] - tlt[arm], axis=1).max()) / (SCALE * H)
+        return bones_error(sk, arm, d, tt, truth, t, SCALE * H)
 
     e_start = prob.energy_at(start, t)
     assert arm_error(F._full_refit(prob, start, t).d, t) > 0.15    # a local fit stays behind

@@ -3,7 +3,7 @@
 limbs over from the other lists' fits (fit._cross_grafted)."""
 import numpy as np
 
-from conftest import bones_below, posed_from_bind, search_energy_problem
+from conftest import bones_below, bones_error, posed_from_bind, search_energy_problem
 from gesture3d_addon.core.fitting import FitOptions, fit as F
 from gesture3d_addon.core.fitting.mesh import render_contour_drawing
 from gesture3d_addon.core.fitting.search import mid_plane_normal, mirror_chain_pairs, mirrored_limb_copies
@@ -95,10 +95,7 @@ def test_mirror_copy_fit_brings_a_wrong_limb_to_its_mirrored_partner(knight_rig)
     left = bones_below(sk, "upperarm.l")
 
     def left_error(d, tt):
-        h, tl = forward_kinematics(sk, d, tt)
-        ht, tlt = forward_kinematics(sk, truth, t)
-        return max(np.linalg.norm(h[left] - ht[left], axis=1).max(),
-                   np.linalg.norm(tl[left] - tlt[left], axis=1).max()) / (scale * H)
+        return bones_error(sk, left, d, tt, truth, t, scale * H)
 
     # 0.41 H -> 0.024 H here (the two arms' turns differ by 5 deg, the refit takes the drawn one)
     assert left_error(start, t) > 0.3 and left_error(run.d, run.t) < 0.04, \
@@ -130,10 +127,7 @@ def test_cross_grafts_take_the_limb_another_list_got_right(knight_rig):
     arm_bones = bones_below(sk, "upperarm.l") + bones_below(sk, "upperarm.r")
 
     def arm_error(d, tt):
-        h, tl = forward_kinematics(sk, d, tt)
-        ht, tlt = forward_kinematics(sk, truth, t)
-        return max(np.linalg.norm(h[arm_bones] - ht[arm_bones], axis=1).max(),
-                   np.linalg.norm(tl[arm_bones] - tlt[arm_bones], axis=1).max()) / (scale * H)
+        return bones_error(sk, arm_bones, d, tt, truth, t, scale * H)
 
     # 0.41 H -> 0.021 H here
     assert arm_error(winner, t) > 0.3 and arm_error(best.deltas, best.root_translation) < 0.04

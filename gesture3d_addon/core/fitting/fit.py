@@ -156,6 +156,8 @@ class FitOptions:
     coverage_move_beam: int = 8         # the move's search beam (0: both bones jointly)
     hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
                                         # radius (None: search_coverage)
+    hop_second_coverage: float | None = None   # the hops' limb search run once more at this
+                                        # coverage radius (None: not), after the first
     restart_search_coverage: float | None = None   # search_coverage of the restarts' fits
                                         # (None: the same): funnels whose searches count
                                         # coverage differently reach different basins
@@ -1012,6 +1014,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
                                          visibility=opts.search_visibility, beam=opts.search_beam,
                                          coverage=hop_coverage)
             d, t = search(d, t, rolls_deg=(0.0,), coverage=hop_coverage)
+            if opts.hop_second_coverage is not None:
+                d, t = search(d, t, rolls_deg=(0.0,), coverage=opts.hop_second_coverage)
             return _full_refit(problem, d, t), exchanged
 
         def hop_rounds(with_exchanges):
@@ -1169,12 +1173,7 @@ def _coverage_move_fit(problem: _Problem, field, deltas, t, e_best, energy, opts
                            turn_cost=opts.search_turn_cost, depth_cost=opts.search_depth_cost,
                            max_edges=opts.search_max_edges, visibility=opts.search_visibility,
                            beam=opts.coverage_move_beam, coverage=opts.coverage_move_radius)
-    moved = _refit_best(problem, poses, t, energy, opts.coverage_moves, energy(deltas, t), None,
-                        opts)
-    if moved is None:
-        return None
-    run = _full_refit(problem, moved[1], moved[2])
-    return run if run.eval_energy() < e_best - 1e-9 else None
+    return _refitted_below(problem, poses, t, energy, opts.coverage_moves, deltas, e_best, opts)
 
 
 def _mirror_copy_fit(problem: _Problem, deltas, t, e_best, pairs, energy, opts: FitOptions):
@@ -1186,11 +1185,19 @@ def _mirror_copy_fit(problem: _Problem, deltas, t, e_best, pairs, energy, opts: 
     from .search import mirrored_limb_copies
 
     copies = mirrored_limb_copies(problem.m, problem.sk, deltas, pairs)
-    copy = _refit_best(problem, copies, t, energy, opts.mirror_copies, energy(deltas, t), None,
-                       opts)
-    if copy is None:
+    return _refitted_below(problem, copies, t, energy, opts.mirror_copies, deltas, e_best, opts)
+
+
+def _refitted_below(problem: _Problem, poses, t, energy, n_refits, deltas, e_best,
+                    opts: FitOptions):
+    """The last moves' refit: the ``n_refits`` of ``poses`` (deltas at ``t``) of least
+    ``energy`` refitted (:func:`_refit_best`), the lowest of them, when below the energy of
+    ``(deltas, t)``, refitted in full (:func:`_full_refit`); that :class:`_Run` when its
+    energy (``sigma_eval``) is below ``e_best``, else None."""
+    moved = _refit_best(problem, poses, t, energy, n_refits, energy(deltas, t), None, opts)
+    if moved is None:
         return None
-    run = _full_refit(problem, copy[1], copy[2])
+    run = _full_refit(problem, moved[1], moved[2])
     return run if run.eval_energy() < e_best - 1e-9 else None
 
 

@@ -446,6 +446,15 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
     return deltas, t
 
 
+def _limb_search_setup(problem, tau_frac, max_edges, coverage, n_dir1, n_dir2):
+    """``(tau, chains, parts, coverage grid, (first-bone, second-bone) directions)`` of a
+    limb search (:func:`_search_parts`, :func:`_coverage_grid` at ``coverage`` × tau)."""
+    tau = tau_frac * problem.H
+    chains, parts, _ = _search_parts(problem, max_edges)
+    grid = _coverage_grid(problem, tau, coverage * tau)
+    return tau, chains, parts, grid, (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
+
+
 def limb_proposals(problem, deltas, t, field, n_per_chain=4, n_dir1=48, n_dir2=14,
                    tau_frac=0.05, turn_cost=0.5, depth_cost=0.0, max_edges=100000,
                    visibility=True, beam=8, coverage=1.0):
@@ -455,11 +464,9 @@ def limb_proposals(problem, deltas, t, field, n_per_chain=4, n_dir1=48, n_dir2=1
     Unchecked: for a caller that refits them (a proposal is often only near its basin)."""
     from .mesh import skin, slot_transforms
 
-    m, sk, s = problem.m, problem.sk, problem.s
-    tau = tau_frac * problem.H
-    chains, parts, _ = _search_parts(problem, max_edges)
-    grid = _coverage_grid(problem, tau, coverage * tau)
-    dirs = (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
+    m, sk = problem.m, problem.sk
+    tau, chains, parts, grid, dirs = _limb_search_setup(problem, tau_frac, max_edges, coverage,
+                                                        n_dir1, n_dir2)
     deltas = np.array(deltas, float)
     R, T, heads = slot_transforms(m, sk, deltas, t)
     posed = skin(m, R, T)
@@ -492,11 +499,9 @@ def search_limb_pairs(problem, deltas, t, field, pairs, energy, n_keep=4, n_dir1
     :func:`search_limbs`"""
     from .mesh import skin, slot_transforms
 
-    m, sk, s = problem.m, problem.sk, problem.s
-    tau = tau_frac * problem.H
-    _, parts, _ = _search_parts(problem, max_edges)
-    grid = _coverage_grid(problem, tau, coverage * tau)
-    dirs = (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
+    m, sk = problem.m, problem.sk
+    tau, _, parts, grid, dirs = _limb_search_setup(problem, tau_frac, max_edges, coverage,
+                                                   n_dir1, n_dir2)
     deltas = np.array(deltas, float)
     e_cur = None
     for ch_a, ch_b in pairs:
