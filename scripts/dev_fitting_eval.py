@@ -697,7 +697,12 @@ start, 12.8-14.7 s an hour later), so the fit medians below are not comparable:
           held out clean                         0.888 20.1/7.5 0.873 12 -> 0.903 22.2/7.5
                                                  0.868 11 (barbarian_use_item lost; energy
                                                  higher in 9 of 18)
+        the limbs only (the torso's placement at tau; scratch code)
+                                                 0.871 24.5/10.7 0.802 14 (energy higher in 17)
         hop_search_coverage=0.33                 0.907 20.9/11.0 0.851 19 (mage_pickup gained)
+        hop_second_coverage=0.33 (the hops' search once more at 0.33, after the usual one)
+                                                 0.903 20.6/10.6 0.862 17 (knight_pickup lost;
+                                                 energy lower in 2, higher in 5)
         the restart list's hops at 0.33 only     0.903 20.8/10.6 0.851 18 (scratch code)
         coverage_moves=4 (radius 0.33, beam 8)   0.913 19.6/10.3 0.865 18 (energy lower in 5,
                                                  higher in 2 through the lists' choice;
@@ -713,6 +718,9 @@ start, 12.8-14.7 s an hour later), so the fit medians below are not comparable:
       unchanged (search_coverage 1, coverage_moves 0), and the solver computes what it did
       (knight_hit 0.067966308249, mage_throw 0.048216511399, fox_run_f017 0.065445219879,
       cesiumman f010 0.012817998972 before and after)
+    the energy checks of one solve (knight_hit, one process): 873, of them 338 in the limb
+      searches (85 answered by the memo), 318 in the hops' own moves (grafts, swaps,
+      flips; 9), 116 in the left/right pair searches, 75 ranking runs, 26 in the last moves
     where a solve's time goes (single process, knight_hit, 19.2 s: matcher 2.1, limb
       search of the starts 3.9, coarse runs 3.8, fine 1.4, hops 6.8, cross grafts 0.6):
       1685 evaluations (308 coarse LM trials, 425 fine trials on the last occlusion map,
