@@ -700,7 +700,7 @@ start, 12.8-14.7 s an hour later), so the fit medians below are not comparable:
         the limbs only (the torso's placement at tau; scratch code)
                                                  0.871 24.5/10.7 0.802 14 (energy higher in 17)
         hop_search_coverage=0.33                 0.907 20.9/11.0 0.851 19 (mage_pickup gained)
-        hop_second_coverage=0.33 (the hops' search once more at 0.33, after the usual one)
+        the hops' search once more at 0.33, after the usual one (scratch code, removed)
                                                  0.903 20.6/10.6 0.862 17 (knight_pickup lost;
                                                  energy lower in 2, higher in 5)
         the restart list's hops at 0.33 only     0.903 20.8/10.6 0.851 18 (scratch code)

@@ -88,3 +88,28 @@ def test_restart_options_take_their_own_coverage_radius():
     assert restart == FitOptions(restart_search_coverage=0.33, search_coverage=0.33)
     default = FitOptions()
     assert F._restart_options(default) is default
+
+
+def test_the_hops_search_at_their_own_coverage_radius(knight_rig, monkeypatch):
+    """``hop_search_coverage``: the starts' limb search keeps ``search_coverage``, the
+    basin hops' limb and pair searches take the hops' radius."""
+    from gesture3d_addon.core.fitting import search as S
+    sk, g, model = knight_rig
+    forward, back = _right_arm_forward()
+    drawing = render_contour_drawing(sk, posed_from_bind(sk, forward), np.zeros(3), SCALE)
+    seen = []
+
+    def recording(fn, kind):
+        def call(*args, **kwargs):
+            seen.append((kind, kwargs["coverage"]))
+            return fn(*args, **kwargs)
+        return call
+    monkeypatch.setattr(S, "search_limbs", recording(S.search_limbs, "limbs"))
+    monkeypatch.setattr(S, "search_limb_pairs", recording(S.search_limb_pairs, "pairs"))
+    opts = FitOptions(hop_search_coverage=0.4, hop_rounds=1, coarse_iterations=2, iterations=4,
+                      keep_starts=1, search="replace", mirror_copies=0)
+    F.fit_pose_to_drawing(sk, g, drawing, SCALE, [(posed_from_bind(sk, back), np.zeros(3))],
+                          options=opts, workers=1)
+    assert seen[0] == ("limbs", 1.0)                 # the start's search
+    assert ("pairs", 0.4) in seen and ("limbs", 0.4) in seen
+    assert all(c == 0.4 for kind, c in seen[1:])

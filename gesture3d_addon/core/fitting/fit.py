@@ -156,8 +156,6 @@ class FitOptions:
     coverage_move_beam: int = 8         # the move's search beam (0: both bones jointly)
     hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
                                         # radius (None: search_coverage)
-    hop_second_coverage: float | None = None   # the hops' limb search run once more at this
-                                        # coverage radius (None: not), after the first
     restart_search_coverage: float | None = None   # search_coverage of the restarts' fits
                                         # (None: the same): funnels whose searches count
                                         # coverage differently reach different basins
@@ -1014,8 +1012,6 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
                                          visibility=opts.search_visibility, beam=opts.search_beam,
                                          coverage=hop_coverage)
             d, t = search(d, t, rolls_deg=(0.0,), coverage=hop_coverage)
-            if opts.hop_second_coverage is not None:
-                d, t = search(d, t, rolls_deg=(0.0,), coverage=opts.hop_second_coverage)
             return _full_refit(problem, d, t), exchanged
 
         def hop_rounds(with_exchanges):
