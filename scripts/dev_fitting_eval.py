@@ -718,6 +718,10 @@ start, 12.8-14.7 s an hour later), so the fit medians below are not comparable:
       unchanged (search_coverage 1, coverage_moves 0), and the solver computes what it did
       (knight_hit 0.067966308249, mage_throw 0.048216511399, fox_run_f017 0.065445219879,
       cesiumman f010 0.012817998972 before and after)
+    the stub bones (KayKit wrists and hands, CesiumMan's feet) all put back at their rest
+      bend at the saved fits: no clean success gained or lost (14 of the 24 drawings with
+      stubs pass either way); the fit had straightened the KayKit ones already (energy
+      unchanged in 12 of 18), CesiumMan's energies rise 0.013-0.088
     the energy checks of one solve (knight_hit, one process): 873, of them 338 in the limb
       searches (85 answered by the memo), 318 in the hops' own moves (grafts, swaps,
       flips; 9), 116 in the left/right pair searches, 75 ranking runs, 26 in the last moves
