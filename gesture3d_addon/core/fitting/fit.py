@@ -150,8 +150,9 @@ class FitOptions:
                                         # at a tight coverage radius (coverage_move_radius ×
                                         # tau) for every limb, this many of least energy
                                         # refitted (target_iterations), the best refitted in
-                                        # full and kept when lower. Clean dev eval: PCK and
-                                        # angles better, successes unchanged, slower: off
+                                        # full and kept when lower. Dev eval: clean PCK and
+                                        # angles better, successes unchanged, held out one
+                                        # success lost, slower: off
     coverage_move_radius: float = 0.33
     coverage_move_beam: int = 8         # the move's search beam (0: both bones jointly)
     hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
