@@ -718,6 +718,9 @@ start, 12.8-14.7 s an hour later), so the fit medians below are not comparable:
       unchanged (search_coverage 1, coverage_moves 0), and the solver computes what it did
       (knight_hit 0.067966308249, mage_throw 0.048216511399, fox_run_f017 0.065445219879,
       cesiumman f010 0.012817998972 before and after)
+    hop_rounds=1 (one basin hop): 0.879 21.3/10.8 0.860 15 (3 lost, energy higher in 14),
+      fit median 6.61 s against 8.48 s for the benchmark's fit re-run right after it (the
+      same values as the first run, 8.42 s): the second hop is about a fifth of the time
     the stub bones (KayKit wrists and hands, CesiumMan's feet) all put back at their rest
       bend at the saved fits: no clean success gained or lost (14 of the 24 drawings with
       stubs pass either way); the fit had straightened the KayKit ones already (energy
