@@ -667,8 +667,9 @@ benchmark's fit, as in session 17):
       re-run there (BENCHMARKS.md, benchmarks/holdout/REPORT.md), the dev evals were not
 Measured 2026-12-17, session 19 (same machine; the benchmark's fit re-run first: clean
 0.900 20.4/10.2 0.860 18, as committed, fit median 8.42 s; held out clean 0.888 20.1/7.5
-0.873 12). The machine slowed during the session (the same code: knight_hit 8.4 s at the
-start, 12.8-14.7 s an hour later), so the fit medians below are not comparable:
+0.873 12). The machine slowed in the middle of the session (the same code: knight_hit
+8.4 s at the start, 12.8-14.7 s an hour later; the clean 31 re-run at the end: the same
+values, fit median 8.48 s), so the variants' fit medians are not comparable:
 
     why the KayKit arms fail: the truth's fitted arm (upper arm, forearm, wrist) put on
       the fit and refitted 40 iterations (scratch code at the saved fits) lowers the
