@@ -700,6 +700,9 @@ values, fit median 8.48 s), so the variants' fit medians are not comparable:
                                                  higher in 9 of 18)
         the limbs only (the torso's placement at tau; scratch code)
                                                  0.871 24.5/10.7 0.802 14 (energy higher in 17)
+        the starts' plain (unchecked) search at 0.33 (scratch code)
+                                                 0.884 22.5/11.4 0.824 13 (2 gained, 7 lost:
+                                                 CesiumMan, Fox and barbarian_spawn_air)
         hop_search_coverage=0.33                 0.907 20.9/11.0 0.851 19 (mage_pickup gained)
         the hops' search once more at 0.33, after the usual one (scratch code, removed)
                                                  0.903 20.6/10.6 0.862 17 (knight_pickup lost;
