@@ -715,6 +715,20 @@ values, fit median 8.48 s), so the variants' fit medians are not comparable:
                                                  0.912 19.3/10.1 0.862 18
           held out clean                         0.874 20.5/7.5 0.863 11 (barbarian_use_item
                                                  lost at a lower energy, 0.076 -> 0.074)
+      (every row above with an unexplained sample costing its length in tau, as at the
+      default radius; the ranks of the first item were measured with it costing its
+      length in radii, which is what _coverage_grid does since the commit after f0a3b62.
+      scripts/dev_fit_proposals.py at the benchmark's fits, the 8 arms and legs more than
+      30 deg off in barbarian_interact, knight_use_item, mage_interact and mage_use_item:
+      at radius 1 a true candidate ranks within the checked 4 for 1 of them (both bones
+      jointly: found for 7, median rank 454 of 735); at 0.33 with the miss in tau for 1
+      (median 344), with the miss in radii for 1 (median 35: barbarian_interact's right
+      arm 4th, knight_use_item's 8th, 6th of 120 with the beam). With the miss in radii:)
+        search_coverage=0.33                     0.883 25.0/13.3 0.821 11 (energy higher in 15)
+        coverage_moves=4 (radius 0.33, beam 8)   0.915 18.8/ 9.7 0.871 18 (energy lower in 12,
+                                                 higher in 1; mage_interact and mage_pickup
+                                                 gained, cesiumman f045 and knight_death lost
+                                                 at lower energies; fit median 9.27 s)
       The lower energy of two whole fits, the benchmark's and search_coverage=0.33 (twice
       the work), passes 21 of 31 (PCK 0.946, angle mean 17.8): the two radii reach
       different basins, but each on its own is no better, and where one radius gets the

@@ -20,7 +20,7 @@ def _right_arm_forward():
     return forward, back
 
 
-def test_the_coverage_radius_sets_the_cells_not_the_weights(knight_rig):
+def test_the_coverage_radius_sets_the_cells_and_what_a_miss_costs(knight_rig):
     sk, g, model = knight_rig
     truth = posed_from_bind(sk, _right_arm_forward()[0])
     drawing = render_contour_drawing(sk, truth, np.zeros(3), SCALE)
@@ -29,7 +29,7 @@ def test_the_coverage_radius_sets_the_cells_not_the_weights(knight_rig):
     q, w, lo, cell, shape = _coverage_grid(prob, tau)
     q3, w3, lo3, cell3, shape3 = _coverage_grid(prob, tau, tau / 3)
     assert cell == tau / 2 and np.isclose(cell3, tau / 6)
-    np.testing.assert_array_equal(w, w3)             # a sample weighs its length in tau
+    np.testing.assert_allclose(w3, 3 * w)            # a sample weighs its length in radii
     np.testing.assert_array_equal(lo, lo3)
     assert shape3[0] > 2.5 * shape[0] and shape3[1] > 2.5 * shape[1]
     # the default radius is the search's tau: the same grid as without one

@@ -264,11 +264,11 @@ def _search_parts(problem, max_edges):
 
 def _coverage_grid(problem, tau, radius=None):
     """``(q (N, 2), weights (N,), lower corner (2,), cell, (rows, cols))``: the drawing
-    samples (each weighing its length in units of tau) and the raster the search's
-    coverage term counts them on, cells of ``radius / 2`` (None: tau): a sample is covered
-    by contour passing within about ``radius``."""
+    samples, each weighing its length in units of ``radius`` (None: tau) — what leaving it
+    unexplained costs —, and the raster the search's coverage term counts them on, cells
+    of ``radius / 2``: a sample is covered by contour passing within about ``radius``."""
     q = problem.q
-    q_w = np.full(len(q), problem.step / tau)
+    q_w = np.full(len(q), problem.step / (tau if radius is None else radius))
     cell = (tau if radius is None else radius) / 2
     qlo = q.min(axis=0) - 2 * tau
     shape = (int(np.ceil((q[:, 1].max() + 2 * tau - qlo[1]) / cell)) + 1,
@@ -277,10 +277,12 @@ def _coverage_grid(problem, tau, radius=None):
 
 
 def _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid, dirs, turn_cost,
-                     depth_cost, beam, n_verify, visibility, two_sided, free=None):
+                     depth_cost, beam, n_verify, visibility, two_sided, free=None,
+                     only_better=True):
     """The limb search's best ``n_verify`` proposals for chain ``ch`` (slots) at the posed
     mesh ``posed (V, 3)``: ``[(g1 (3, 3), g2 (3, 3) or None), ...]``, best first, only those
-    scoring better than the current directions (the :func:`_turn_chain` arguments).
+    scoring better than the current directions (the :func:`_turn_chain` arguments; with
+    ``only_better`` False every candidate, for measuring where one ranks).
 
     free : another :class:`_Part` whose contour and triangles are left out of the rest of
         the body too (a partner limb searched jointly), or None."""
@@ -358,11 +360,12 @@ def _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid, dirs,
         scores = scores + turn_cost * (ang1[:, None] + ang2)
         order = np.argsort(scores, axis=None)[:n_verify]
         picks = [(G1[c1], G2s[c1, c2]) for c1, c2 in zip(*np.unravel_index(order, scores.shape))
-                 if scores[c1, c2] < scores[0, 0] - 1e-6]
+                 if not only_better or scores[c1, c2] < scores[0, 0] - 1e-6]
     else:
         sc, _ = _part_scores(part, Z1, s, field, tau, coverage=cov, occlusion=occ)
         sc = sc + turn_cost * ang1
-        picks = [(G1[c1], None) for c1 in np.argsort(sc)[:n_verify] if sc[c1] < sc[0] - 1e-6]
+        picks = [(G1[c1], None) for c1 in np.argsort(sc)[:n_verify]
+                 if not only_better or sc[c1] < sc[0] - 1e-6]
     return picks
 
 
