@@ -146,13 +146,16 @@ class FitOptions:
                                         # costs accuracy on the held-out drawings, and the
                                         # restarts then wait for the first list (slower on 2
                                         # cores; fit_pose_to_drawing's docstring)
-    coverage_moves: int = 0             # after the hops (0: off): the limb search's proposals
+    coverage_moves: int = 4             # after the hops (0: off): the limb search's proposals
                                         # at a tight coverage radius (coverage_move_radius ×
-                                        # tau) for every limb, this many of least energy
+                                        # tau; an unexplained drawing sample costs its length
+                                        # in radii) for every limb, this many of least energy
                                         # refitted (target_iterations), the best refitted in
-                                        # full and kept when lower. Dev eval: clean PCK and
-                                        # angles better, successes unchanged, held out one
-                                        # success lost, slower: off
+                                        # full and kept when lower: KayKit arms whose hand is
+                                        # drawn in front of the body, which the search's own
+                                        # radius lets hide behind it. Dev eval (session 19):
+                                        # clean successes 18 -> 18 of 31, angle mean 20.4 ->
+                                        # 18.8, held out 12 -> 13 of 18
     coverage_move_radius: float = 0.33
     coverage_move_beam: int = 8         # the move's search beam (0: both bones jointly)
     hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
