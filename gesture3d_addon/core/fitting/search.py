@@ -369,6 +369,15 @@ def _chain_proposals(problem, part, ch, posed, heads, R, field, tau, grid, dirs,
     return picks
 
 
+def _limb_search_setup(problem, tau_frac, max_edges, coverage, n_dir1, n_dir2):
+    """``(tau, chains, parts, coverage grid, (first-bone, second-bone) directions)`` of a
+    limb search (:func:`_search_parts`, :func:`_coverage_grid` at ``coverage`` × tau)."""
+    tau = tau_frac * problem.H
+    chains, parts, _ = _search_parts(problem, max_edges)
+    grid = _coverage_grid(problem, tau, coverage * tau)
+    return tau, chains, parts, grid, (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
+
+
 def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
                  two_sided=True, translate=True, turn_cost=0.5, passes=2, depth_cost=0.0,
                  rolls_deg=(-90, -60, -30, 0, 30, 60, 90), max_edges=400, visibility=True,
@@ -391,14 +400,14 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
 
     m, sk, s = problem.m, problem.sk, problem.s
     H = problem.H
-    tau = tau_frac * H
-    chains, parts, torso_part = _search_parts(problem, max_edges)
+    tau, chains, parts, grid, dirs = _limb_search_setup(problem, tau_frac, max_edges, coverage,
+                                                        n_dir1, n_dir2)
+    torso_part = _search_parts(problem, max_edges)[2]
     deltas = np.array(deltas, float)
     t = np.array(t, float)
     e_cur = None                     # energy of the current pose, once computed
 
     # Torso placement: 2D translation grid, two-sided score against all drawing samples.
-    grid = _coverage_grid(problem, tau, coverage * tau)
     R, T, heads = slot_transforms(m, sk, deltas, t)
     posed = skin(m, R, T)
     if translate and len(torso_part.verts):
@@ -429,7 +438,6 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         R, T, heads = slot_transforms(m, sk, deltas, t)
         posed = skin(m, R, T)
 
-    dirs = (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
     for ch in chains * passes:
         part = parts[ch[0]]
         if len(part.verts) == 0:
@@ -447,15 +455,6 @@ def search_limbs(problem, deltas, t, field, n_dir1=48, n_dir2=14, tau_frac=0.05,
         R, T, heads = slot_transforms(m, sk, deltas, t)
         posed = skin(m, R, T)
     return deltas, t
-
-
-def _limb_search_setup(problem, tau_frac, max_edges, coverage, n_dir1, n_dir2):
-    """``(tau, chains, parts, coverage grid, (first-bone, second-bone) directions)`` of a
-    limb search (:func:`_search_parts`, :func:`_coverage_grid` at ``coverage`` × tau)."""
-    tau = tau_frac * problem.H
-    chains, parts, _ = _search_parts(problem, max_edges)
-    grid = _coverage_grid(problem, tau, coverage * tau)
-    return tau, chains, parts, grid, (fibonacci_sphere(n_dir1), fibonacci_sphere(n_dir2))
 
 
 def limb_proposals(problem, deltas, t, field, n_per_chain=4, n_dir1=48, n_dir2=14,
