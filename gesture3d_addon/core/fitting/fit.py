@@ -38,6 +38,8 @@ from .mesh import (SkinModel, build_skin_model, contour_edges, contour_samples, 
                    occluding_triangles, project, skin, slot_transforms)
 from .hinges import (folded_hinges, hinge_flips, hinge_pairs, hinge_violation, straightened_stubs,
                      stub_slots)
+from .penetration import limb_penetration, posed_heads, torso_capsules
+from .search import limb_chains
 from .undrawn import restore_undrawn_limbs
 from .visibility import OcclusionMap
 from .workers import ForkedCalls, default_workers
@@ -95,6 +97,14 @@ class FitOptions:
     graft_min_turn_deg: float = 15.0    # a donor limb is tried only when a bone of it differs this much
     hinge_weight: float = 0.02          # energy per radian a knee/elbow folds against the rest pre-bend
                                         # (hinges.py); in the energy that ranks and checks, not in LM steps
+    penetration_weight: float = 0.0     # energy per unit² of limb points' depth in the torso beyond
+                                        # penetration_dead (shares of the cylinder radius,
+                                        # penetration.py); in the energy that ranks and checks (0: off).
+                                        # The clean truths go at most 0.15 deep, 5 of 13 failed fits
+                                        # 0.23-0.84; but charged, the fits end elsewhere, no better:
+                                        # 0.1: clean 0.915 18.8/9.7 0.871 18 -> 0.907 20.1/10.9 0.860 16
+                                        # of 31, 0.3: 0.899 20.7/11.1 0.848 15 (session 20): off
+    penetration_dead: float = 0.1
     hop_hinge_flips: bool = True        # basin hop: each backward-folded hinge offered its depth flips
     hop_limb_bone_flips: bool = True    # ... and every limb's first joint (elbow, knee) too, folded
                                         # or not: each bone's depth sign on its own
@@ -261,6 +271,8 @@ class _Problem:
         self.P = P
         self.n_params = 3 * P + 2
         self.hinges = hinge_pairs(model, skeleton)
+        self.capsules = (torso_capsules(model, skeleton, limb_chains(model)[0])
+                         if opts.penetration_weight > 0 else None)
         # a fit evaluates the same pose again and again: an LM step's accepted trial pose
         # at once with the Jacobian, the searches' and hops' energy checks the current
         # pose and the starts (a quarter of a fit's evaluations). Both memos give the very
@@ -284,6 +296,15 @@ class _Problem:
         if self.o.hinge_weight <= 0:
             return 0.0
         return self.o.hinge_weight * hinge_violation(deltas, self.hinges)
+
+    def penetration_energy(self, deltas, t) -> float:
+        """``penetration_weight`` × the squared depth of limb points in the torso beyond
+        ``penetration_dead`` (penetration.py; 0 when off)."""
+        if self.capsules is None:
+            return 0.0
+        depth = limb_penetration(self.capsules, posed_heads(self.m, self.sk, deltas, t))
+        excess = np.maximum(0.0, depth - self.o.penetration_dead)
+        return self.o.penetration_weight * float(np.sum(excess ** 2))
 
     # -- pose state --------------------------------------------------------------
     def evaluate(self, deltas, t, need_jac=False, occlusion=None, visibility=None):
@@ -415,7 +436,8 @@ class _Problem:
         if ev is None:
             return None, float("inf")
         sigma = self.o.sigma_eval if sigma is None else sigma
-        return ev, float(self.data_energy(ev, sigma)) + self.hinge_energy(deltas)
+        return ev, (float(self.data_energy(ev, sigma)) + self.hinge_energy(deltas)
+                    + self.penetration_energy(deltas, t))
 
     def energy_at(self, deltas, t, sigma=None) -> float:
         """The energy of :meth:`checked_energy`, kept per pose and σ (the same value)."""

@@ -1,0 +1,135 @@
+"""Limbs passing through the torso: a penalty for the energy that ranks and checks poses.
+
+A contour drawing cannot tell an arm in front of the body from the same arm swung through
+it: a limb whose elbow or hand sits inside the chest hides behind the torso's outline as
+well as a limb on the far side does. Real poses keep the limbs outside the body, so the
+fit's checked energy (:meth:`fit._Problem.checked_energy`) charges how deep limb points
+go into the torso.
+
+The torso is a chain of cylinders, one per torso slot (the slots in no limb chain,
+:func:`search.limb_chains`): from the slot's head to its children's mean head, of the
+radius the bind mesh gives it (a low percentile of the distances to that axis of its
+dominant vertices between the two ends). A limb point (every limb joint below the limb's first, and the midpoint of
+every limb bone between two joints) is ``(r − d) / r`` deep in a cylinder of radius ``r``
+at distance ``d`` from its axis, between its two ends. Depth already there in the bind pose (a knee under the
+hips, a shoulder's midpoint in the chest) is not counted. Lengths are world units; depths
+are shares of the capsule's radius.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics import forward_kinematics, propagate_deltas
+
+#: percentile of a torso slot's dominant bind vertices' distances to its axis taken as its radius
+RADIUS_PERCENTILE = 10.0
+
+
+@dataclass
+class TorsoCapsules:
+    """The torso capsules and limb points of one skinned skeleton (bind pose).
+
+    capsule_slots : (S,) int, the slot whose head starts each capsule
+    end_slots : list of S (n_s,) int arrays, the slots whose mean head ends it
+    radii : (S,) float, capsule radii (world units)
+    point_slots : (L, 2) int, limb point = mean of the heads of its two slots (equal for a joint)
+    bind_depth : (L, S) float, each point's depth in each capsule in the bind pose
+    """
+
+    capsule_slots: np.ndarray
+    end_slots: list
+    radii: np.ndarray
+    point_slots: np.ndarray
+    bind_depth: np.ndarray
+
+
+def _capsule_ends(caps: TorsoCapsules, heads):
+    a = heads[caps.capsule_slots]
+    b = np.array([heads[e].mean(axis=0) for e in caps.end_slots])
+    return a, b
+
+
+def _limb_points(caps: TorsoCapsules, heads):
+    return 0.5 * (heads[caps.point_slots[:, 0]] + heads[caps.point_slots[:, 1]])
+
+
+def _slab_distances(points, a, b):
+    """``(L, S) float``: distance of each of ``points (L, 3)`` to the axis of each segment
+    ``a (S, 3) → b (S, 3)``, infinite where the point lies beyond either end (the
+    neighbouring capsule, or nothing, covers it: a round end cap would reach into the
+    shoulders and the neck)."""
+    ab = b - a
+    ap = points[:, None, :] - a[None]
+    t = (ap * ab[None]).sum(axis=2) / np.maximum((ab * ab).sum(axis=1), 1e-12)
+    d = np.linalg.norm(ap - t[:, :, None] * ab[None], axis=2)
+    return np.where((t >= 0) & (t <= 1), d, np.inf)
+
+
+def _depths(caps: TorsoCapsules, heads):
+    a, b = _capsule_ends(caps, heads)
+    d = _slab_distances(_limb_points(caps, heads), a, b)
+    return np.maximum(0.0, caps.radii[None] - d) / caps.radii[None]
+
+
+def torso_capsules(model, skeleton, chains) -> TorsoCapsules | None:
+    """The :class:`TorsoCapsules` of ``model`` (a :class:`mesh.SkinModel` of ``skeleton``)
+    with the limb chains ``chains`` (lists of slots, :func:`search.limb_chains`); None when
+    the rig has no torso slot or no limb point."""
+    P = model.n_slots
+    limb = set()
+    for ch in chains:
+        limb.update(np.flatnonzero(model.subtree[ch[0]] > 0).tolist())
+    torso = [k for k in range(P) if k not in limb]
+    children = [[] for _ in range(P)]
+    for k in range(P):
+        if model.parent_slot[k] >= 0:
+            children[model.parent_slot[k]].append(k)
+    heads = skeleton.rest_heads[model.posing_bones]
+    dominant = np.argmax(model.weights, axis=1)
+    capsule_slots, end_slots, radii = [], [], []
+    for k in torso:
+        kids = [c for c in children[k] if c in torso] or children[k]
+        if not kids:
+            continue
+        end = np.array(kids)
+        a, b = heads[k], heads[end].mean(axis=0)
+        verts = model.vertices[dominant == k]
+        if len(verts) < 8 or np.linalg.norm(b - a) < 1e-6:
+            continue
+        d = _slab_distances(verts, a[None], b[None])[:, 0]
+        d = d[np.isfinite(d)]
+        if len(d) < 8:
+            continue
+        r = float(np.percentile(d, RADIUS_PERCENTILE))
+        if r <= 0:
+            continue
+        capsule_slots.append(k)
+        end_slots.append(end)
+        radii.append(r)
+    points = []
+    for ch in chains:
+        for i, k in enumerate(ch):
+            for c in children[k]:
+                points.append((k, c))               # the bone's midpoint
+                points.append((c, c))               # the joint below it
+    if not capsule_slots or not points:
+        return None
+    caps = TorsoCapsules(np.array(capsule_slots), end_slots, np.array(radii),
+                         np.array(points, dtype=np.int64), np.zeros(0))
+    caps.bind_depth = _depths(caps, heads)
+    return caps
+
+
+def posed_heads(model, skeleton, deltas, t) -> np.ndarray:
+    """``(P, 3) float``: the posed heads of the posing slots."""
+    heads, _ = forward_kinematics(skeleton, propagate_deltas(skeleton, deltas), t)
+    return heads[model.posing_bones]
+
+
+def limb_penetration(caps: TorsoCapsules, heads) -> np.ndarray:
+    """``(L, S) float``: how deep each limb point goes into each torso capsule beyond its
+    bind depth, in shares of the capsule's radius (0: not in, or no deeper than in the
+    bind pose). heads : (P, 3) posed slot heads (:func:`posed_heads`)."""
+    return np.maximum(0.0, _depths(caps, heads) - caps.bind_depth)
