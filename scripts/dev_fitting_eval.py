@@ -756,6 +756,31 @@ values, fit median 8.48 s), so the variants' fit medians are not comparable:
       4.0 ms, Jacobian 2.0-2.3 ms. The energy checks are a third of the CPU; trial poses
       evaluated with their own occlusion map (so an accepted one needs no second
       evaluation) would save about 0.3 s of the 19 (425 trials +2 ms, 191 evaluations -6 ms)
+Measured 2026-12-17, session 20 (same machine; the benchmark's fit re-run first: clean
+0.915 18.8/9.7 0.871 18, as committed, to the digit):
+
+    cheaper evaluations (clean 31): sample_step=0.015 (a third fewer samples) 0.922
+      21.6/11.6 0.857 14; vis_pixels=70 0.913 21.5/11.5 0.848 15: both lose successes
+    limbs through the torso (penetration.py): limb points (joints below the shoulders and
+      hips, bone midpoints) inside the torso's cylinders (a torso slot's head to its
+      children's mean head, radius the 10th percentile of its dominant bind vertices'
+      distances to that axis, depth in shares of it beyond the bind pose's). The clean
+      truths go at most 0.15 deep (fox_run_f022), 0.05 but for it; the fits that fail
+      0.23-0.84 in 5 of 13 (barbarian_death's left forearm 0.78 in the spine, cesiumman
+      f004's right elbow 0.30, fox_run_f022's leg 0.84), the successes 0. Charged in the
+      checked energy (FitOptions.penetration_weight, squared depth beyond 0.1): 0.1 0.907
+      20.1/10.9 0.860 16, 0.3 0.899 20.7/11.1 0.848 15. The fits end without the limb in
+      the body (cesiumman f004 0.78 -> 0) but not passing, and paths change elsewhere
+      (knight_hit 10.9 -> 26.1 deg at a lower energy): off
+    what each discrete move buys (one process, the clean 31, both lists; least_energy calls
+      by caller, poses checked, times the current pose lost): the hops' grafts 743 calls /
+      7836 poses, taken 73, 64 s; the limb search's chain steps 2018 / 6828, taken 903,
+      55 s; hinge flips 608 / 2432, 198, 19 s; pair searches 284 / 1398, 20, 15 s (29 s with
+      their proposals); torso placements 359 / 1795, 160, 15 s; depth flips 744, 28, 7 s;
+      left/right swaps 142 / 426, never, 4 s; exchanges 29, 9. The last moves: the coverage
+      move lowers the energy in 26 of 62 lists (72 s), the mirror copies in 21 (54 s);
+      full refits 195, 139 s. The fit totals 750 s (24 s a drawing): no move is a large
+      share that buys nothing (scratch code /tmp/s20/moves.py)
 """
 
 import argparse

@@ -113,3 +113,66 @@ def test_the_hops_search_at_their_own_coverage_radius(knight_rig, monkeypatch):
     assert seen[0] == ("limbs", 1.0)                 # the start's search
     assert ("pairs", 0.4) in seen and ("limbs", 0.4) in seen
     assert all(c == 0.4 for kind, c in seen[1:])
+
+
+def test_the_last_moves_go_again_from_the_pose_they_reached(knight_rig, monkeypatch):
+    """``last_move_rounds``: the coverage move runs again from the pose a round reached while
+    the round lowers the energy, at most that many rounds; one round by default."""
+    sk, g, model = knight_rig
+    forward, back = _right_arm_forward()
+    drawing = render_contour_drawing(sk, posed_from_bind(sk, forward), np.zeros(3), SCALE)
+    start = (posed_from_bind(sk, back), np.zeros(3))
+    seen = []
+
+    def lower_once(problem, field, deltas, t, e_best, energy, opts):
+        """the first call's move lowers the energy by 0.01 (the same pose), the next do not"""
+        seen.append(e_best)
+        if len(seen) > 1:
+            return None
+        run = F._Run(problem, deltas, t)
+        run.eval_energy = lambda: e_best - 0.01
+        return run
+    monkeypatch.setattr(F, "_coverage_move_fit", lower_once)
+    base = dict(hop_rounds=0, coarse_iterations=2, iterations=4, keep_starts=1, search="none",
+                mirror_copies=0, cross_grafts=False, stub_tolerance=-1.0, undrawn_support=-1.0)
+    # search="none" runs no last move: the hops' block is the search's
+    F.fit_pose_to_drawing(sk, g, drawing, SCALE, [start], options=FitOptions(**base), workers=1)
+    assert seen == []
+    base["search"] = "replace"
+    for rounds, calls in ((1, 1), (3, 2)):
+        seen.clear()
+        F.fit_pose_to_drawing(sk, g, drawing, SCALE, [start],
+                              options=FitOptions(last_move_rounds=rounds, **base), workers=1)
+        assert len(seen) == calls, (rounds, seen)
+    assert np.isclose(seen[1], seen[0] - 0.01)        # the second round starts where the first ended
+
+
+def test_the_flip_move_brings_a_depth_flipped_arm_back_in_front(knight_rig):
+    """``flip_moves``: the right arm, drawn swung toward the viewer, mirrored through the
+    picture plane (behind the body, the same 2D outline but what it hides): a refitted flip
+    takes it back in front; from the true pose it stays at the truth."""
+    from gesture3d_addon.core.fitting.search import depth_flipped_limb
+    sk, g, model = knight_rig
+    forward, _ = _right_arm_forward()
+    truth = posed_from_bind(sk, forward)
+    drawing = render_contour_drawing(sk, truth, np.zeros(3), SCALE)
+    opts = FitOptions(flip_moves=4)
+    prob, energy = search_energy_problem(sk, model, drawing, SCALE, opts)
+    chains = limb_chains(model)[0]
+    arm_chain = next(ch for ch in chains
+                     if sk.bone_names[model.posing_bones[ch[0]]] == "upperarm.r")
+    t = np.zeros(3)
+    start = depth_flipped_limb(model, sk, truth, arm_chain)
+    arm = bones_below(sk, "upperarm.r")
+
+    def arm_error(d, tt):
+        return bones_error(sk, arm, d, tt, truth, t, SCALE * drawing.diagonal())
+
+    assert arm_error(start, t) > 0.1
+    run = F._flip_move_fit(prob, start, t, prob.energy_at(start, t), chains, energy, opts)
+    assert run is not None and run.eval_energy() < prob.energy_at(start, t)
+    assert arm_error(run.d, run.t) < 0.03, arm_error(run.d, run.t)
+    kept = F._flip_move_fit(prob, truth, t, prob.energy_at(truth, t), chains, energy, opts)
+    if kept is not None:             # a refit may end a little below the truth's energy
+        every = list(range(sk.n_bones))
+        assert bones_error(sk, every, kept.d, kept.t, truth, t, SCALE * drawing.diagonal()) < 0.03

@@ -167,6 +167,21 @@ class FitOptions:
                                         # clean successes 18 -> 18 of 31, angle mean 20.4 ->
                                         # 18.8, held out 12 -> 13 of 18
     coverage_move_radius: float = 0.33
+    flip_moves: int = 0                 # last move: each limb's and each hinge's depth flips, this
+                                        # many of least energy refitted (0: off; _flip_move_fit).
+                                        # 4: clean successes 18 -> 18 of 31 (cesiumman f004
+                                        # gained, knight_hit lost at a lower energy, 0.068 ->
+                                        # 0.053); with last_move_rounds=3, 19 -> 17 of the
+                                        # first 29 (session 20): off
+    last_move_rounds: int = 3           # the last moves (coverage, mirror copies, flips) again
+                                        # from the pose they reached while a round lowers the
+                                        # energy, at most this many rounds. Dev eval (session
+                                        # 20), 1 -> 3: clean 0.915 18.8/9.7 0.871 18 -> 0.922
+                                        # 17.9/9.1 0.876 20 of 31 (knight_death, knight_throw
+                                        # gained; energy lower in 9, higher in 1), held out
+                                        # clean 0.882 19.5/7.1 0.848 13 -> 0.901 19.6/6.7 0.858
+                                        # 12 of 18 (barbarian_death_b lost at a lower energy,
+                                        # 0.083 -> 0.063, PCK 0.90 -> 1.00, 18.1 -> 23.4 deg)
     coverage_move_beam: int = 8         # the move's search beam (0: both bones jointly)
     hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
                                         # radius (None: search_coverage)
@@ -908,8 +923,10 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
     unexplained, :func:`_stroke_target_move`), the limb search, a full refit, kept while it
     lowers the energy. With ``coverage_moves``, the limb search's proposals at a tighter
     coverage radius are refitted from the best pose (:func:`_coverage_move_fit`). With
-    ``mirror_copies``, each limb bent as its left/right partner,
-    mirrored, is tried from the best pose (:func:`_mirror_copy_fit`). The lowest energy
+    ``mirror_copies``, each limb bent as its left/right partner, mirrored, is tried from
+    the best pose (:func:`_mirror_copy_fit`); with ``flip_moves``, each limb's and hinge's
+    depth flips (:func:`_flip_move_fit`). These last moves go again from the pose they
+    reached while a round lowers the energy, up to ``last_move_rounds``. The lowest energy
     wins; last, its stub bones (wrists, hands) go back to their rest bend where the energy
     allows (:func:`_straighten_stubs`).
     """
@@ -1071,25 +1088,36 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
             runs.append(hop)
             energies.append(e)
             best = len(runs) - 1
-        if opts.coverage_moves > 0 and energy is not None:
-            run = _coverage_move_fit(problem, field, runs[best].d, runs[best].t, energies[best],
-                                     energy, opts)
-            if run is not None:
-                runs.append(run)
-                energies.append(run.eval_energy())
-                best = len(runs) - 1
-        if opts.mirror_copies > 0 and partner_chains and energy is not None:
-            # last, from the best fit: each limb bent as its partner, mirrored (poses are
-            # often near-symmetric, paper §7, and a partner on its strokes shows where the
-            # other goes); a copy that lowers the energy after a short refit is refitted in
-            # full and kept when lower. After the hops, not in them: a move inside a hop
-            # changes the path of the later moves and rounds
-            run = _mirror_copy_fit(problem, runs[best].d, runs[best].t, energies[best],
-                                   partner_chains, energy, opts)
-            if run is not None:
-                runs.append(run)
-                energies.append(run.eval_energy())
-                best = len(runs) - 1
+        for _ in range(max(1, opts.last_move_rounds)):
+            e_round = energies[best]
+            if opts.coverage_moves > 0 and energy is not None:
+                run = _coverage_move_fit(problem, field, runs[best].d, runs[best].t,
+                                         energies[best], energy, opts)
+                if run is not None:
+                    runs.append(run)
+                    energies.append(run.eval_energy())
+                    best = len(runs) - 1
+            if opts.mirror_copies > 0 and partner_chains and energy is not None:
+                # last, from the best fit: each limb bent as its partner, mirrored (poses are
+                # often near-symmetric, paper §7, and a partner on its strokes shows where the
+                # other goes); a copy that lowers the energy after a short refit is refitted in
+                # full and kept when lower. After the hops, not in them: a move inside a hop
+                # changes the path of the later moves and rounds
+                run = _mirror_copy_fit(problem, runs[best].d, runs[best].t, energies[best],
+                                       partner_chains, energy, opts)
+                if run is not None:
+                    runs.append(run)
+                    energies.append(run.eval_energy())
+                    best = len(runs) - 1
+            if opts.flip_moves > 0 and energy is not None:
+                run = _flip_move_fit(problem, runs[best].d, runs[best].t, energies[best],
+                                     chains, energy, opts)
+                if run is not None:
+                    runs.append(run)
+                    energies.append(run.eval_energy())
+                    best = len(runs) - 1
+            if not energies[best] < e_round - 1e-9:
+                break
     t_hop = time.perf_counter()
     br = runs[best]
     final_d, final_e = _straighten_stubs(problem, br.d, br.t, energies[best])
@@ -1196,6 +1224,21 @@ def _coverage_move_fit(problem: _Problem, field, deltas, t, e_best, energy, opts
                            max_edges=opts.search_max_edges, visibility=opts.search_visibility,
                            beam=opts.coverage_move_beam, coverage=opts.coverage_move_radius)
     return _refitted_below(problem, poses, t, energy, opts.coverage_moves, deltas, e_best, opts)
+
+
+def _flip_move_fit(problem: _Problem, deltas, t, e_best, chains, energy, opts: FitOptions):
+    """A refitted :class:`_Run` whose energy (``sigma_eval``) is below ``e_best``, or None:
+    the pose ``(deltas, t)`` with each limb chain mirrored through the picture plane
+    (:func:`.search.depth_flipped_limb`) and each hinge's depth flips
+    (:func:`.hinges.hinge_flips`); the ``flip_moves`` of least ``energy`` refitted, as the
+    other last moves (:func:`_refitted_below`): a flip the raw energy rejects can end lower
+    once refitted."""
+    from .search import depth_flipped_limb
+
+    poses = [depth_flipped_limb(problem.m, problem.sk, deltas, ch) for ch in chains]
+    for i in range(len(problem.hinges)):
+        poses += hinge_flips(problem.m, problem.sk, deltas, problem.hinges, i)
+    return _refitted_below(problem, poses, t, energy, opts.flip_moves, deltas, e_best, opts)
 
 
 def _mirror_copy_fit(problem: _Problem, deltas, t, e_best, pairs, energy, opts: FitOptions):
