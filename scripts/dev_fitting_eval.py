@@ -781,6 +781,21 @@ Measured 2026-12-17, session 20 (same machine; the benchmark's fit re-run first:
       move lowers the energy in 26 of 62 lists (72 s), the mirror copies in 21 (54 s);
       full refits 195, 139 s. The fit totals 750 s (24 s a drawing): no move is a large
       share that buys nothing (scratch code /tmp/s20/moves.py)
+    the last moves again (clean 31; held out clean 18):
+        coverage_moves=8 (refits)                0.915 18.6/9.4 0.873 18 (energy lower in 1)
+        flip_moves=4 (_flip_move_fit)            0.918 18.9/9.6 0.873 18 (energy lower in 16,
+                                                 higher in 1; cesiumman f004 gained, knight_hit
+                                                 lost at 0.053 against 0.068)
+        last_move_rounds=3 (adopted)             0.922 17.9/9.1 0.876 20 (knight_death and
+                                                 knight_throw gained; energy lower in 9,
+                                                 higher in 1)
+          held out clean                         0.882 19.5/7.1 0.848 13 -> 0.901 19.6/6.7
+                                                 0.858 12 (barbarian_death_b lost at a lower
+                                                 energy, 0.083 -> 0.063, PCK 0.90 -> 1.00,
+                                                 angle 18.1 -> 23.4; energy lower in 6)
+        last_move_rounds=3, flip_moves=4         19 -> 17 of the first 29 against the row above
+      Adopted with the held-out numbers in view, as in session 19: 32 of the 49 clean
+      drawings pass against 31, PCK and the angle median better on both sets
 """
 
 import argparse

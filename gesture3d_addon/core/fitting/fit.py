@@ -1088,30 +1088,24 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
             runs.append(hop)
             energies.append(e)
             best = len(runs) - 1
-        for _ in range(max(1, opts.last_move_rounds)):
+        # the last moves, from the best fit, each kept when its refit ends lower. After the
+        # hops, not in them: a move inside a hop changes the path of the later moves and rounds
+        last_moves = []
+        if opts.coverage_moves > 0 and energy is not None:
+            last_moves.append(lambda d, t, e: _coverage_move_fit(problem, field, d, t, e,
+                                                                 energy, opts))
+        if opts.mirror_copies > 0 and partner_chains and energy is not None:
+            # each limb bent as its partner, mirrored (poses are often near-symmetric, paper
+            # §7, and a partner on its strokes shows where the other goes)
+            last_moves.append(lambda d, t, e: _mirror_copy_fit(problem, d, t, e, partner_chains,
+                                                               energy, opts))
+        if opts.flip_moves > 0 and energy is not None:
+            last_moves.append(lambda d, t, e: _flip_move_fit(problem, d, t, e, chains, energy,
+                                                             opts))
+        for _ in range(max(1, opts.last_move_rounds) if last_moves else 0):
             e_round = energies[best]
-            if opts.coverage_moves > 0 and energy is not None:
-                run = _coverage_move_fit(problem, field, runs[best].d, runs[best].t,
-                                         energies[best], energy, opts)
-                if run is not None:
-                    runs.append(run)
-                    energies.append(run.eval_energy())
-                    best = len(runs) - 1
-            if opts.mirror_copies > 0 and partner_chains and energy is not None:
-                # last, from the best fit: each limb bent as its partner, mirrored (poses are
-                # often near-symmetric, paper §7, and a partner on its strokes shows where the
-                # other goes); a copy that lowers the energy after a short refit is refitted in
-                # full and kept when lower. After the hops, not in them: a move inside a hop
-                # changes the path of the later moves and rounds
-                run = _mirror_copy_fit(problem, runs[best].d, runs[best].t, energies[best],
-                                       partner_chains, energy, opts)
-                if run is not None:
-                    runs.append(run)
-                    energies.append(run.eval_energy())
-                    best = len(runs) - 1
-            if opts.flip_moves > 0 and energy is not None:
-                run = _flip_move_fit(problem, runs[best].d, runs[best].t, energies[best],
-                                     chains, energy, opts)
+            for move in last_moves:
+                run = move(runs[best].d, runs[best].t, energies[best])
                 if run is not None:
                     runs.append(run)
                     energies.append(run.eval_energy())
