@@ -796,6 +796,10 @@ Measured 2026-12-17, session 20 (same machine; the benchmark's fit re-run first:
         last_move_rounds=3, flip_moves=4         19 -> 17 of the first 29 against the row above
       Adopted with the held-out numbers in view, as in session 19: 32 of the 49 clean
       drawings pass against 31, PCK and the angle median better on both sets
+    what the rounds cost (same hour, one run after the other, --every 3: 11 clean drawings,
+      nothing else running): fit median 10.34 s with last_move_rounds=1, 10.39 s with 3,
+      per-drawing ratio median 1.044, p90 12.70 -> 14.89 s; `make benchmark` at 0ffbf81:
+      solve median 12.8 s (all 93), per-drawing ratio 1.14 against the run at a5c5fe1
 """
 
 import argparse
