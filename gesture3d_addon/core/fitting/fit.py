@@ -38,7 +38,7 @@ from .mesh import (SkinModel, build_skin_model, contour_edges, contour_samples, 
                    occluding_triangles, project, skin, slot_transforms)
 from .hinges import (folded_hinges, hinge_flips, hinge_pairs, hinge_violation, straightened_stubs,
                      stub_slots)
-from .penetration import limb_penetration, posed_heads, torso_capsules
+from .penetration import limb_penetration, posed_heads, torso_cylinders
 from .search import limb_chains
 from .undrawn import restore_undrawn_limbs
 from .visibility import OcclusionMap
@@ -286,7 +286,7 @@ class _Problem:
         self.P = P
         self.n_params = 3 * P + 2
         self.hinges = hinge_pairs(model, skeleton)
-        self.capsules = (torso_capsules(model, skeleton, limb_chains(model)[0])
+        self.cylinders = (torso_cylinders(model, skeleton, limb_chains(model)[0])
                          if opts.penetration_weight > 0 else None)
         # a fit evaluates the same pose again and again: an LM step's accepted trial pose
         # at once with the Jacobian, the searches' and hops' energy checks the current
@@ -315,9 +315,9 @@ class _Problem:
     def penetration_energy(self, deltas, t) -> float:
         """``penetration_weight`` × the squared depth of limb points in the torso beyond
         ``penetration_dead`` (penetration.py; 0 when off)."""
-        if self.capsules is None:
+        if self.cylinders is None:
             return 0.0
-        depth = limb_penetration(self.capsules, posed_heads(self.m, self.sk, deltas, t))
+        depth = limb_penetration(self.cylinders, posed_heads(self.m, self.sk, deltas, t))
         excess = np.maximum(0.0, depth - self.o.penetration_dead)
         return self.o.penetration_weight * float(np.sum(excess ** 2))
 
