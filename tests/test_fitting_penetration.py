@@ -6,13 +6,12 @@ from conftest import posed_from_bind
 from gesture3d_addon.core.fitting import FitOptions, fit as F
 from gesture3d_addon.core.fitting.mesh import render_contour_drawing
 from gesture3d_addon.core.fitting.penetration import limb_penetration, posed_heads, torso_cylinders
-from gesture3d_addon.core.fitting.search import limb_chains
 
 SCALE = 0.005
 
 
 def _knight_cylinders(sk, model):
-    cyl = torso_cylinders(model, sk, limb_chains(model)[0])
+    cyl = torso_cylinders(model, sk)
     names = [sk.bone_names[model.posing_bones[k]] for k in cyl.cylinder_slots]
     return cyl, names
 

@@ -39,7 +39,6 @@ from .mesh import (SkinModel, build_skin_model, contour_edges, contour_samples, 
 from .hinges import (folded_hinges, hinge_flips, hinge_pairs, hinge_violation, straightened_stubs,
                      stub_slots)
 from .penetration import limb_penetration, posed_heads, torso_cylinders
-from .search import limb_chains
 from .undrawn import restore_undrawn_limbs
 from .visibility import OcclusionMap
 from .workers import ForkedCalls, default_workers
@@ -286,8 +285,8 @@ class _Problem:
         self.P = P
         self.n_params = 3 * P + 2
         self.hinges = hinge_pairs(model, skeleton)
-        self.cylinders = (torso_cylinders(model, skeleton, limb_chains(model)[0])
-                         if opts.penetration_weight > 0 else None)
+        self.cylinders = (torso_cylinders(model, skeleton) if opts.penetration_weight > 0
+                          else None)
         # a fit evaluates the same pose again and again: an LM step's accepted trial pose
         # at once with the Jacobian, the searches' and hops' energy checks the current
         # pose and the starts (a quarter of a fit's evaluations). Both memos give the very

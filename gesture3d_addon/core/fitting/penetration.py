@@ -74,19 +74,17 @@ def _depths(cyl: TorsoCylinders, heads):
     return np.maximum(0.0, cyl.radii[None] - d) / cyl.radii[None]
 
 
-def torso_cylinders(model, skeleton, chains) -> TorsoCylinders | None:
-    """The :class:`TorsoCylinders` of ``model`` (a :class:`mesh.SkinModel` of ``skeleton``)
-    with the limb chains ``chains`` (lists of slots, :func:`search.limb_chains`); None when
-    the rig has no torso slot or no limb point."""
-    P = model.n_slots
+def torso_cylinders(model, skeleton) -> TorsoCylinders | None:
+    """The :class:`TorsoCylinders` of ``model`` (a :class:`mesh.SkinModel` of ``skeleton``),
+    its limbs those of :func:`search.limb_chains`; None when the rig has no torso slot or
+    no limb point."""
+    from .search import limb_chains, subtree_slots
+
+    chains, children = limb_chains(model)
     limb = set()
     for ch in chains:
-        limb.update(np.flatnonzero(model.subtree[ch[0]] > 0).tolist())
-    torso = [k for k in range(P) if k not in limb]
-    children = [[] for _ in range(P)]
-    for k in range(P):
-        if model.parent_slot[k] >= 0:
-            children[model.parent_slot[k]].append(k)
+        limb.update(subtree_slots(model, ch[0]).tolist())
+    torso = [k for k in range(model.n_slots) if k not in limb]
     heads = skeleton.rest_heads[model.posing_bones]
     dominant = np.argmax(model.weights, axis=1)
     cylinder_slots, end_slots, radii = [], [], []
@@ -111,7 +109,7 @@ def torso_cylinders(model, skeleton, chains) -> TorsoCylinders | None:
         radii.append(r)
     points = []
     for ch in chains:
-        for i, k in enumerate(ch):
+        for k in ch:
             for c in children[k]:
                 points.append((k, c))               # the bone's midpoint
                 points.append((c, c))               # the joint below it
