@@ -176,3 +176,68 @@ def test_the_flip_move_brings_a_depth_flipped_arm_back_in_front(knight_rig):
     if kept is not None:             # a refit may end a little below the truth's energy
         every = list(range(sk.n_bones))
         assert bones_error(sk, every, kept.d, kept.t, truth, t, SCALE * drawing.diagonal()) < 0.03
+
+
+def test_the_turn_move_turns_a_figure_back_about_its_long_axis(knight_rig):
+    """``turn_moves``: the Knight, drawn with its right arm swung toward the viewer, starts
+    turned 40 deg about its own long axis (a figure's outline barely shows its turn); the
+    refitted turn puts it back, and from the true pose it stays at the truth."""
+    from gesture3d_addon.core.fitting.search import turned_body
+    sk, g, model = knight_rig
+    truth = posed_from_bind(sk, _right_arm_forward()[0])
+    t = np.zeros(3)
+    drawing = render_contour_drawing(sk, truth, t, SCALE)
+    axes = F.torso_turn_axes(model, sk, truth, t)
+    assert abs(axes[0] @ [0.0, 0.0, 1.0]) > 0.95          # a humanoid's long axis is the vertical
+    assert len(axes) == 2 and np.allclose(axes[1], [1.0, 0.0, 0.0])   # ... so z is not tried twice
+    opts = FitOptions(turn_moves=3)
+    prob, energy = search_energy_problem(sk, model, drawing, SCALE, opts)
+    start = turned_body(model, sk, truth, axes[0] * np.radians(40.0))
+    every = list(range(sk.n_bones))
+
+    def error(d, tt):
+        return bones_error(sk, every, d, tt, truth, t, SCALE * drawing.diagonal())
+
+    assert error(start, t) > 0.1
+    run = F._turn_move_fit(prob, start, t, prob.energy_at(start, t), [], energy, opts)
+    assert run is not None and run.eval_energy() < prob.energy_at(start, t)
+    assert error(run.d, run.t) < 0.03, error(run.d, run.t)
+    kept = F._turn_move_fit(prob, truth, t, prob.energy_at(truth, t), [], energy, opts)
+    if kept is not None:             # a refit may end a little below the truth's energy
+        assert error(kept.d, kept.t) < 0.03
+
+
+def test_the_turn_move_turns_an_unpaired_chain_back_about_its_own_axis(knight_rig):
+    """``turn_move_chains``: the Knight's head (a chain without a left/right partner) starts
+    turned 40 deg about its own axis; the refitted turn of that chain puts it back."""
+    from gesture3d_addon.core.fitting.search import _turn_chain, mirror_chain_pairs
+    from gesture3d_addon.core.rotations import axis_angle_to_matrix
+    sk, g, model = knight_rig
+    truth = posed_from_bind(sk, _right_arm_forward()[0])
+    t = np.zeros(3)
+    drawing = render_contour_drawing(sk, truth, t, SCALE)
+    paired = [ch for pair in mirror_chain_pairs(model, sk) for ch in pair]
+    unpaired = [ch for ch in limb_chains(model)[0] if ch not in paired]
+    names = [sk.bone_names[model.posing_bones[ch[0]]] for ch in unpaired]
+    assert names == ["head"], names
+    head = unpaired[0]
+    b = int(model.posing_bones[head[0]])
+    own = sk.rest_tails[b] - sk.rest_heads[b]
+    own = truth[b] @ (own / np.linalg.norm(own))
+    start = _turn_chain(model, sk, truth, head[0], None,
+                        axis_angle_to_matrix(own * np.radians(40.0)), None)
+    opts = FitOptions(turn_moves=3, turn_move_chains=True)
+    prob, energy = search_energy_problem(sk, model, drawing, SCALE, opts)
+    unit = SCALE * drawing.diagonal()
+    head_bones = bones_below(sk, "head")
+
+    def turned(d):
+        # the head's turn from the truth, degrees (a turn about its own axis moves no joint)
+        r = d[b] @ truth[b].T
+        return np.degrees(np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1)))
+
+    assert turned(start) > 39.0 and bones_error(sk, head_bones, start, t, truth, t, unit) < 1e-6
+    assert prob.energy_at(start, t) > prob.energy_at(truth, t)
+    run = F._turn_move_fit(prob, start, t, prob.energy_at(start, t), unpaired, energy, opts)
+    assert run is not None and run.eval_energy() < prob.energy_at(start, t)
+    assert turned(run.d) < 5.0, turned(run.d)

@@ -172,7 +172,7 @@ class FitOptions:
                                         # gained, knight_hit lost at a lower energy, 0.068 ->
                                         # 0.053); with last_move_rounds=3, 19 -> 17 of the
                                         # first 29 (session 20): off
-    last_move_rounds: int = 3           # the last moves (coverage, mirror copies, flips) again
+    last_move_rounds: int = 3           # the last moves (coverage, mirror copies, flips, turns) again
                                         # from the pose they reached while a round lowers the
                                         # energy, at most this many rounds. Dev eval (session
                                         # 20), 1 -> 3: clean 0.915 18.8/9.7 0.871 18 -> 0.922
@@ -182,6 +182,21 @@ class FitOptions:
                                         # 12 of 18 (barbarian_death_b lost at a lower energy,
                                         # 0.083 -> 0.063, PCK 0.90 -> 1.00, 18.1 -> 23.4 deg)
     coverage_move_beam: int = 8         # the move's search beam (0: both bones jointly)
+    turn_moves: int = 3                 # last move: the whole figure turned about its torso's long
+                                        # axis, the vertical and the picture's horizontal by
+                                        # turn_move_deg, this many of least energy refitted
+                                        # (0: off; _turn_move_fit). Dev eval (session 21), 0 ->
+                                        # 3: clean 0.922 18.3/9.2 0.871 19 -> 0.928 17.7/9.0
+                                        # 0.879 20 of 31 (mage_spawn_air 0.304 -> 0.075 gained),
+                                        # held out clean 0.893 20.1/6.8 0.838 12 -> 0.901
+                                        # 20.2/6.7 0.848 12 of 18; the fit ~4% slower
+    turn_move_deg: tuple = (-50.0, -25.0, 25.0, 50.0)
+    turn_move_chains: bool = False      # ... and each limb chain without a left/right partner
+                                        # (head, neck, tail) turned about its first bone's own
+                                        # axis and two across it: energies lower in 12 of 31
+                                        # clean drawings, cesiumman f004 gained and mage_spawn_air
+                                        # lost (21.4 deg at 0.052 against 16.7 at 0.075), 20 of
+                                        # 31 and 12 of 18 as without, the fit ~19% slower: off
     hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
                                         # radius (None: search_coverage)
     restart_search_coverage: float | None = None   # search_coverage of the restarts' fits
@@ -924,8 +939,10 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
     coverage radius are refitted from the best pose (:func:`_coverage_move_fit`). With
     ``mirror_copies``, each limb bent as its left/right partner, mirrored, is tried from
     the best pose (:func:`_mirror_copy_fit`); with ``flip_moves``, each limb's and hinge's
-    depth flips (:func:`_flip_move_fit`). These last moves go again from the pose they
-    reached while a round lowers the energy, up to ``last_move_rounds``. The lowest energy
+    depth flips (:func:`_flip_move_fit`); with ``turn_moves``, the whole figure turned about
+    its torso's long axis and two others (:func:`_turn_move_fit`). These last moves go
+    again from the pose they reached while a round lowers the energy, up to
+    ``last_move_rounds``. The lowest energy
     wins; last, its stub bones (wrists, hands) go back to their rest bend where the energy
     allows (:func:`_straighten_stubs`).
     """
@@ -1101,6 +1118,11 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
         if opts.flip_moves > 0 and energy is not None:
             last_moves.append(lambda d, t, e: _flip_move_fit(problem, d, t, e, chains, energy,
                                                              opts))
+        if opts.turn_moves > 0 and energy is not None:
+            unpaired = [ch for ch in chains
+                        if not any(ch is a or ch == a or ch == b for a, b in partner_chains)]
+            last_moves.append(lambda d, t, e: _turn_move_fit(problem, d, t, e, unpaired,
+                                                             energy, opts))
         for _ in range(max(1, opts.last_move_rounds) if last_moves else 0):
             e_round = energies[best]
             for move in last_moves:
@@ -1232,6 +1254,65 @@ def _flip_move_fit(problem: _Problem, deltas, t, e_best, chains, energy, opts: F
     for i in range(len(problem.hinges)):
         poses += hinge_flips(problem.m, problem.sk, deltas, problem.hinges, i)
     return _refitted_below(problem, poses, t, energy, opts.flip_moves, deltas, e_best, opts)
+
+
+def torso_turn_axes(model, skeleton, deltas, t) -> np.ndarray:
+    """``(A, 3) float`` unit world axes to turn the whole figure about: the torso's long
+    axis (the posing root's head to the farthest head of the torso, the slots outside the
+    limb chains of :func:`.search.limb_chains`), then the vertical z and the picture's
+    horizontal x where they are more than 25° from it (a humanoid's long axis is near z, a
+    quadruped's near the picture plane)."""
+    from .search import limb_chains
+
+    heads = posed_heads(model, skeleton, deltas, t)
+    in_limbs = {k for ch in limb_chains(model)[0] for k in ch}
+    torso = [k for k in range(model.n_slots) if k not in in_limbs]
+    root = int(np.flatnonzero(np.asarray(model.parent_slot) < 0)[0])
+    reach = np.linalg.norm(heads[torso] - heads[root], axis=1)
+    axes = []
+    if reach.max() > 0:
+        axes.append((heads[torso[int(np.argmax(reach))]] - heads[root]) / reach.max())
+    for a in (np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])):
+        if all(abs(a @ b) < np.cos(np.radians(25.0)) for b in axes):
+            axes.append(a)
+    return np.array(axes)
+
+
+def _turn_move_fit(problem: _Problem, deltas, t, e_best, unpaired, energy, opts: FitOptions):
+    """A refitted :class:`_Run` whose energy (``sigma_eval``) is below ``e_best``, or None:
+    the pose ``(deltas, t)`` turned whole about its root's head (:func:`.search.turned_body`)
+    by each of ``turn_move_deg`` about each of :func:`torso_turn_axes` and, with
+    ``turn_move_chains``, each chain of ``unpaired`` (lists of slots) turned about its
+    first bone's head, about that bone's axis and two across it; the ``turn_moves`` of
+    least ``energy`` refitted, as the other last moves (:func:`_refitted_below`): a figure
+    seen from the side barely shows how far it is rolled about its own length, a hat or a
+    head how far it is turned about the neck."""
+    from .search import _turn_chain, turned_body
+
+    m, sk = problem.m, problem.sk
+    angles = np.radians(np.asarray(opts.turn_move_deg, float))
+    poses = [turned_body(m, sk, deltas, axis * a)
+             for axis in torso_turn_axes(m, sk, deltas, t) for a in angles]
+    if opts.turn_move_chains and unpaired:
+        heads = posed_heads(m, sk, deltas, t)
+        for ch in unpaired:
+            k = ch[0]
+            end = heads[ch[1]] if len(ch) > 1 else None
+            if end is None:
+                b = int(m.posing_bones[k])
+                end = heads[k] + deltas[b] @ (sk.rest_tails[b] - sk.rest_heads[b])
+            own = end - heads[k]
+            if np.linalg.norm(own) < 1e-12:
+                continue
+            own = own / np.linalg.norm(own)
+            across = np.cross(own, [0.0, 1.0, 0.0])
+            if np.linalg.norm(across) < 1e-6:
+                across = np.cross(own, [1.0, 0.0, 0.0])
+            across /= np.linalg.norm(across)
+            for axis in (own, across, np.cross(own, across)):
+                poses += [_turn_chain(m, sk, deltas, k, None, axis_angle_to_matrix(axis * a),
+                                      None) for a in angles]
+    return _refitted_below(problem, poses, t, energy, opts.turn_moves, deltas, e_best, opts)
 
 
 def _mirror_copy_fit(problem: _Problem, deltas, t, e_best, pairs, energy, opts: FitOptions):
