@@ -800,6 +800,47 @@ Measured 2026-12-17, session 20 (same machine; the benchmark's fit re-run first:
       nothing else running): fit median 10.34 s with last_move_rounds=1, 10.39 s with 3,
       per-drawing ratio median 1.044, p90 12.70 -> 14.89 s; `make benchmark` at 0ffbf81:
       solve median 12.8 s (all 93), per-drawing ratio 1.14 against the run at a5c5fe1
+Measured 2026-12-21, session 21 (a new checkout; the benchmark's fit re-run first: clean
+0.922 18.3/9.2 0.871 19, committed 0.922 17.9/9.1 0.876 20 -- knight_hit fails here at
+0.055 and 24.7 deg where it passed at 0.068: the machine's last digits, as in session 18;
+held out clean 0.893 20.1/6.8 0.838 12, committed 0.901 19.6/6.7 0.858 12):
+
+    fox_run_f006 (PCK 0.57 at 0.104, its truth refitted 0.017): the hips-to-neck axis is
+      6.6 deg from the truth's, the left/right hip axis 36 deg: the body is rolled about
+      its own length, which a figure seen from the side barely shows. mage_spawn_air
+      (0.304) has its head/hat turned. The held-out failures at 0.33-0.50 (mage_death_a,
+      knight_spawn_ground, mage_spawn_ground) are whole figures lying or kneeling wrongly
+    a turn move among the last moves (fit._turn_move_fit, torso_turn_axes): the whole
+      figure turned about its torso's long axis (root head to the farthest torso head),
+      the vertical and the picture's x (those within 25 deg of the first dropped) by
+      +-25/+-50 deg, the best turn_moves by the energy refitted 10 iterations, the
+      lowest refitted in full and kept when lower (clean 31; held out clean 18):
+        turn_moves=3 (adopted)               0.928 17.7/9.0 0.879 20 (mage_spawn_air 0.304
+                                             -> 0.075, 26.3 -> 16.7 deg, gained; fox_run_f006
+                                             0.104 -> 0.096, cesiumman f004 0.014 -> 0.010)
+          held out clean                     0.901 20.2/6.7 0.848 12 (energy lower in 2)
+        turn_moves=3, turn_move_chains       0.919 17.7/7.8 0.865 20 (energy lower in 11,
+          (also each chain without a partner  higher in 1: CesiumMan and Fox heads and tails;
+          turned about its own axis and two   cesiumman f004 gained at 19.5 deg; mage_spawn_air
+          across it)                          0.052 at 21.4 deg, not passing)
+          held out clean                     0.911 20.3/6.7 0.858 12 (energy lower in 6,
+                                             higher in 1)
+        turn_moves=3, +-90 deg as well       0.928 17.7/9.0 0.879 20: identical, never taken
+        turn_moves=3, last_move_rounds=5     0.928 17.8/9.1 0.873 20 (2 energies 0.001 lower)
+      Same hour, one after the other, --every 3 (11 clean drawings, nothing else running):
+      fit median 8.82 s without, 10.30 s with turn_moves=3, 11.00 s with the chains too;
+      per-drawing ratio medians 1.04 and 1.19. The chains stay opt-in (turn_move_chains)
+    the hops' stroke-target move as a last move (2 groups; scratch option, removed):
+      0.923 18.6/9.3 0.865 19, with turn_moves=3 0.926 18.1/9.0 0.873 20 (knight_hit 24.7
+      -> 21.4 deg at a higher energy, barbarian_interact 16.4 -> 26.8); no success gained,
+      its time not measured in a same-hour A/B
+    where a fit's time goes (knight_hit, one process under cProfile, 57.6 s): the two
+      nearest-sample searches 11.9 s (3666 calls, 3.2 ms each),
+      the normal equations 5.4 s (448), the limb search's part scores 5.9 s, the z-buffer
+      3.9 s, the Jacobian 3.1 s, skinning 2.3 s. cKDTree variants (unbalanced, non-compact
+      nodes, leaf size 32) on 1500 model and 900 drawing samples: build 0.3-0.6 ms, query
+      0.9-1.4 ms; the best (unbalanced) saves 0.14 ms of an evaluation's ~10: the 2 s bar
+      is not in the KD-tree either
 """
 
 import argparse

@@ -193,8 +193,8 @@ class FitOptions:
     turn_move_deg: tuple = (-50.0, -25.0, 25.0, 50.0)
     turn_move_chains: bool = False      # ... and each limb chain without a left/right partner
                                         # (head, neck, tail) turned about its first bone's own
-                                        # axis and two across it: energies lower in 12 of 31
-                                        # clean drawings, cesiumman f004 gained and mage_spawn_air
+                                        # axis and two across it: energies lower in 11 of 31
+                                        # clean drawings (higher in 1), cesiumman f004 gained, mage_spawn_air
                                         # lost (21.4 deg at 0.052 against 16.7 at 0.075), 20 of
                                         # 31 and 12 of 18 as without, the fit ~19% slower: off
     hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
