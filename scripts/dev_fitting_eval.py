@@ -829,7 +829,11 @@ held out clean 0.893 20.1/6.8 0.838 12, committed 0.901 19.6/6.7 0.858 12):
         turn_moves=3, last_move_rounds=5     0.928 17.8/9.1 0.873 20 (2 energies 0.001 lower)
       Same hour, one after the other, --every 3 (11 clean drawings, nothing else running):
       fit median 8.82 s without, 10.30 s with turn_moves=3, 11.00 s with the chains too;
-      per-drawing ratio medians 1.04 and 1.19. The chains stay opt-in (turn_move_chains)
+      per-drawing ratio medians 1.04 and 1.19. The chains stay opt-in (turn_move_chains).
+      scripts/benchmark.py --methods gesture3d_fit --cases '*_clean' --no-sheets --no-cli
+      at a65a0b2 and then at 68aaa8e (the same hour, nothing else running): solve median
+      8.47 -> 9.73 s, p90 11.75 -> 14.46 s, per-drawing ratio median 1.16 (the matcher
+      1.07 s in both): the move costs more over the 31 than the 11 showed
     the hops' stroke-target move as a last move (2 groups; scratch option, removed):
       0.923 18.6/9.3 0.865 19, with turn_moves=3 0.926 18.1/9.0 0.873 20 (knight_hit 24.7
       -> 21.4 deg at a higher energy, barbarian_interact 16.4 -> 26.8); no success gained,

@@ -189,7 +189,9 @@ class FitOptions:
                                         # 3: clean 0.922 18.3/9.2 0.871 19 -> 0.928 17.7/9.0
                                         # 0.879 20 of 31 (mage_spawn_air 0.304 -> 0.075 gained),
                                         # held out clean 0.893 20.1/6.8 0.838 12 -> 0.901
-                                        # 20.2/6.7 0.848 12 of 18; the fit ~4% slower
+                                        # 20.2/6.7 0.848 12 of 18. The solve ~16% slower (same-
+                                        # hour A/B, the benchmark's clean 31: median 8.47 ->
+                                        # 9.73 s)
     turn_move_deg: tuple = (-50.0, -25.0, 25.0, 50.0)
     turn_move_chains: bool = False      # ... and each limb chain without a left/right partner
                                         # (head, neck, tail) turned about its first bone's own
