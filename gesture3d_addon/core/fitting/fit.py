@@ -196,9 +196,10 @@ class FitOptions:
     turn_move_chains: bool = False      # ... and each limb chain without a left/right partner
                                         # (head, neck, tail) turned about its first bone's own
                                         # axis and two across it: energies lower in 11 of 31
-                                        # clean drawings (higher in 1), cesiumman f004 gained, mage_spawn_air
-                                        # lost (21.4 deg at 0.052 against 16.7 at 0.075), 20 of
-                                        # 31 and 12 of 18 as without, the fit ~19% slower: off
+                                        # clean drawings (higher in 1), cesiumman f004 gained,
+                                        # mage_spawn_air lost (21.4 deg at 0.052 against 16.7
+                                        # at 0.075), 20 of 31 and 12 of 18 as without, the fit
+                                        # ~19% slower (dev-eval A/B): off
     hop_search_coverage: float | None = None   # the hops' limb and pair searches' coverage
                                         # radius (None: search_coverage)
     restart_search_coverage: float | None = None   # search_coverage of the restarts' fits
@@ -1121,8 +1122,8 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
             last_moves.append(lambda d, t, e: _flip_move_fit(problem, d, t, e, chains, energy,
                                                              opts))
         if opts.turn_moves > 0 and energy is not None:
-            unpaired = [ch for ch in chains
-                        if not any(ch is a or ch == a or ch == b for a, b in partner_chains)]
+            paired = [ch for pair in partner_chains for ch in pair]
+            unpaired = [ch for ch in chains if ch not in paired]    # head, neck, tail
             last_moves.append(lambda d, t, e: _turn_move_fit(problem, d, t, e, unpaired,
                                                              energy, opts))
         for _ in range(max(1, opts.last_move_rounds) if last_moves else 0):
