@@ -828,9 +828,11 @@ held out clean 0.893 20.1/6.8 0.838 12, committed 0.901 19.6/6.7 0.858 12):
         turn_moves=3, +-90 deg as well       0.928 17.7/9.0 0.879 20: identical, never taken
         turn_moves=3, last_move_rounds=5     0.928 17.8/9.1 0.873 20 (2 energies 0.001 lower)
         turn_moves=1                         0.929 17.8/9.0 0.873 20 (as turn_moves=3 but for
-                                             cesiumman f004, 0.010 -> 0.014; fit median 9.78 s
-                                             run alone, not in a same-hour A/B: one refit
-                                             instead of three may be the cheaper default)
+                                             cesiumman f004, 0.010 -> 0.014)
+      Same hour, --every 3, turn_moves 3, 1, 0 one after the other: fit median 10.42 /
+      8.88 / 10.09 s, per-drawing ratio to 0: 1.135 and 0.964 (totals 1.164, 0.995): one
+      refit of the turned poses keeps the 20 of 31 at about no cost. Not made the default
+      this session: both benchmarks would need another run
       Same hour, one after the other, --every 3 (11 clean drawings, nothing else running):
       fit median 8.82 s without, 10.30 s with turn_moves=3, 11.00 s with the chains too;
       per-drawing ratio medians 1.04 and 1.19. The chains stay opt-in (turn_move_chains).
