@@ -6,6 +6,7 @@ import numpy as np
 from conftest import bones_below, bones_error, posed_from_bind, search_energy_problem
 from gesture3d_addon.core.fitting import FitOptions, fit as F
 from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+from gesture3d_addon.core.fitting.penetration import posed_heads
 from gesture3d_addon.core.fitting.search import (DistanceField, _coverage_grid, limb_chains,
                                                  limb_proposals)
 
@@ -187,7 +188,7 @@ def test_the_turn_move_turns_a_figure_back_about_its_long_axis(knight_rig):
     truth = posed_from_bind(sk, _right_arm_forward()[0])
     t = np.zeros(3)
     drawing = render_contour_drawing(sk, truth, t, SCALE)
-    axes = F.torso_turn_axes(model, sk, truth, t)
+    axes = F.torso_turn_axes(model, posed_heads(model, sk, truth, t))
     assert abs(axes[0] @ [0.0, 0.0, 1.0]) > 0.95          # a humanoid's long axis is the vertical
     assert len(axes) == 2 and np.allclose(axes[1], [1.0, 0.0, 0.0])   # ... so z is not tried twice
     opts = FitOptions(turn_moves=3)

@@ -1259,17 +1259,16 @@ def _flip_move_fit(problem: _Problem, deltas, t, e_best, chains, energy, opts: F
     return _refitted_below(problem, poses, t, energy, opts.flip_moves, deltas, e_best, opts)
 
 
-def torso_turn_axes(model, skeleton, deltas, t) -> np.ndarray:
+def torso_turn_axes(model, heads) -> np.ndarray:
     """``(A, 3) float`` unit world axes to turn the whole figure about: the torso's long
-    axis (the posing root's head to the farthest head of the torso, the slots outside the
-    limb chains of :func:`.search.limb_chains`), then the vertical z and the picture's
-    horizontal x where they are more than 25° from it (a humanoid's long axis is near z, a
-    quadruped's near the picture plane)."""
-    from .search import limb_chains
+    axis (the posing root's head to the farthest head of the torso,
+    :func:`.search.torso_slots`), then the vertical z and the picture's horizontal x where
+    they are more than 25° from it (a humanoid's long axis is near z, a quadruped's near
+    the picture plane). heads : (P, 3) float, the posed slot heads
+    (:func:`.penetration.posed_heads`)."""
+    from .search import torso_slots
 
-    heads = posed_heads(model, skeleton, deltas, t)
-    in_limbs = {k for ch in limb_chains(model)[0] for k in ch}
-    torso = [k for k in range(model.n_slots) if k not in in_limbs]
+    torso = torso_slots(model)
     root = int(np.flatnonzero(np.asarray(model.parent_slot) < 0)[0])
     reach = np.linalg.norm(heads[torso] - heads[root], axis=1)
     axes = []
@@ -1294,17 +1293,17 @@ def _turn_move_fit(problem: _Problem, deltas, t, e_best, unpaired, energy, opts:
 
     m, sk = problem.m, problem.sk
     angles = np.radians(np.asarray(opts.turn_move_deg, float))
+    heads = posed_heads(m, sk, deltas, t)
     poses = [turned_body(m, sk, deltas, axis * a)
-             for axis in torso_turn_axes(m, sk, deltas, t) for a in angles]
+             for axis in torso_turn_axes(m, heads) for a in angles]
     if opts.turn_move_chains and unpaired:
-        heads = posed_heads(m, sk, deltas, t)
         for ch in unpaired:
             k = ch[0]
-            end = heads[ch[1]] if len(ch) > 1 else None
-            if end is None:
+            if len(ch) > 1:
+                own = heads[ch[1]] - heads[k]
+            else:
                 b = int(m.posing_bones[k])
-                end = heads[k] + deltas[b] @ (sk.rest_tails[b] - sk.rest_heads[b])
-            own = end - heads[k]
+                own = deltas[b] @ (sk.rest_tails[b] - sk.rest_heads[b])
             if np.linalg.norm(own) < 1e-12:
                 continue
             own = own / np.linalg.norm(own)

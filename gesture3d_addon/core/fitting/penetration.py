@@ -78,13 +78,10 @@ def torso_cylinders(model, skeleton) -> TorsoCylinders | None:
     """The :class:`TorsoCylinders` of ``model`` (a :class:`mesh.SkinModel` of ``skeleton``),
     its limbs those of :func:`search.limb_chains`; None when the rig has no torso slot or
     no limb point."""
-    from .search import limb_chains, subtree_slots
+    from .search import limb_chains, torso_slots
 
     chains, children = limb_chains(model)
-    limb = set()
-    for ch in chains:
-        limb.update(subtree_slots(model, ch[0]).tolist())
-    torso = [k for k in range(model.n_slots) if k not in limb]
+    torso = torso_slots(model, chains)
     heads = skeleton.rest_heads[model.posing_bones]
     dominant = np.argmax(model.weights, axis=1)
     cylinder_slots, end_slots, radii = [], [], []

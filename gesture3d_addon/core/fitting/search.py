@@ -242,6 +242,17 @@ def subtree_slots(model, k):
     return np.flatnonzero(model.subtree[k] > 0)
 
 
+def torso_slots(model, chains=None) -> list:
+    """The posing slots outside every limb chain's subtree, in slot order: the torso (the
+    root's run and the branching bones). ``chains``: :func:`limb_chains`'s, when at hand."""
+    if chains is None:
+        chains = limb_chains(model)[0]
+    limb = set()
+    for ch in chains:
+        limb.update(subtree_slots(model, ch[0]).tolist())
+    return [k for k in range(model.n_slots) if k not in limb]
+
+
 def _search_parts(problem, max_edges):
     """``(chains, parts, torso_part)`` of the limb search, cached on ``problem``: the limb
     chains, a :class:`_Part` per chain (keyed by its first slot) and the torso's."""
@@ -251,10 +262,7 @@ def _search_parts(problem, max_edges):
         dominant = np.argmax(m.weights, axis=1)
         dominant[dominant == m.n_slots] = -1
         chains, _ = limb_chains(m)
-        limb_slots = set()
-        for ch in chains:
-            limb_slots.update(subtree_slots(m, ch[0]).tolist())
-        torso = [k for k in range(m.n_slots) if k not in limb_slots]
+        torso = torso_slots(m, chains)
         parts = {}
         for ch in chains:
             parts[ch[0]] = _Part(m, subtree_slots(m, ch[0]), dominant, max_edges)
