@@ -182,16 +182,18 @@ class FitOptions:
                                         # 12 of 18 (barbarian_death_b lost at a lower energy,
                                         # 0.083 -> 0.063, PCK 0.90 -> 1.00, 18.1 -> 23.4 deg)
     coverage_move_beam: int = 8         # the move's search beam (0: both bones jointly)
-    turn_moves: int = 3                 # last move: the whole figure turned about its torso's long
+    turn_moves: int = 1                 # last move: the whole figure turned about its torso's long
                                         # axis, the vertical and the picture's horizontal by
                                         # turn_move_deg, this many of least energy refitted
                                         # (0: off; _turn_move_fit). Dev eval (session 21), 0 ->
                                         # 3: clean 0.922 18.3/9.2 0.871 19 -> 0.928 17.7/9.0
                                         # 0.879 20 of 31 (mage_spawn_air 0.304 -> 0.075 gained),
                                         # held out clean 0.893 20.1/6.8 0.838 12 -> 0.901
-                                        # 20.2/6.7 0.848 12 of 18. The solve ~16% slower (same-
+                                        # 20.2/6.7 0.848 12 of 18, the solve ~16% slower (same-
                                         # hour A/B, the benchmark's clean 31: median 8.47 ->
-                                        # 9.73 s)
+                                        # 9.73 s); 1: 0.929 17.8/9.0 0.873 20 of 31 (the same
+                                        # successes), fit time ratio to 0 0.96 against 3's 1.14
+                                        # (same-hour dev-eval A/B on 11 clean drawings)
     turn_move_deg: tuple = (-50.0, -25.0, 25.0, 50.0)
     turn_move_chains: bool = False      # ... and each limb chain without a left/right partner
                                         # (head, neck, tail) turned about its first bone's own
