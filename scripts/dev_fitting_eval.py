@@ -850,7 +850,46 @@ held out clean 0.893 20.1/6.8 0.838 12, committed 0.901 19.6/6.7 0.858 12):
       3.9 s, the Jacobian 3.1 s, skinning 2.3 s. cKDTree variants (unbalanced, non-compact
       nodes, leaf size 32) on 1500 model and 900 drawing samples: build 0.3-0.6 ms, query
       0.9-1.4 ms; the best (unbalanced) saves 0.14 ms of an evaluation's ~10: the 2 s bar
-      is not in the KD-tree either
+      is not in the KD-tree eitherMeasured 2026-12-21, session 22 (clean 31; baseline turn_moves=1 of session 21: 0.929
+17.8/9.0 0.873 20; two runs side by side, so the times are not comparable to it):
+
+    the fit from the truth (--starts truth) against the default fit, energies: barbarian_
+      interact 0.045 / 0.065, knight_hit 0.046 / 0.055, knight_use_item 0.046 / 0.076,
+      mage_use_item 0.040 / 0.079: search failures. knight_use_item's and mage_use_item's
+      0.076 and 0.079 are after the undrawn step (undrawn.py): their fits hid the left arm
+      (energies 0.048, 0.055), which the step put back at its bind bend -- the KayKit bind
+      is a T-pose, so the arm sticks out sideways beyond the silhouette (PCK 0.81, 0.86).
+      The hidden arm was worse: the undrawn step off (undrawn_support=-1) gives 26.1 and
+      29.4 deg against 19.1 and 18.8, 20 of 31 either way; undrawn_energy_rise=0.02 the
+      same. The true left arms point behind the body (upper arm depth +0.93) or sideways
+      and down: not the bind bend, not hanging either. A third candidate for the step,
+      the part hung straight down (world -z), replayed on the saved pre-undrawn fits:
+      angles 19.1 -> 17.2, 18.8 -> 14.6 deg, PCK unchanged, 20 of 31: not adopted
+    one limb's truth grafted onto the fit (10 iterations at search_sigma, then a full
+      refit): knight_use_item right arm 0.048 -> 0.041 (below the truth's own fit), the
+      upper arm already within 2 deg, the forearm 55 deg off (pointed at the viewer);
+      mage_use_item left arm 0.055 -> 0.043. Every proposal the limb search makes for
+      knight_use_item's right arm turns the upper arm too (94-141 deg off the truth); on
+      a 96-direction sphere for the forearm alone, the direction nearest the truth is
+      second by the energy and first by the search's contour score (_part_scores)
+    a last move turning each limb's second bone alone (the first kept; scratch option
+      bend_moves, removed), the moved poses refitted like the other last moves:
+        ranked by the energy, 48 directions   0.924 17.4/7.7 0.868 20 (cesiumman f004 gained,
+                                              knight_throw lost at 0.034 -> 0.038)
+        ranked by the energy, 96 directions   0.922 17.6/8.2 0.887 21 (f004, f045,
+                                              knight_hit gained; fox_walk_f014 lost at a
+                                              lower energy, 0.047 -> 0.032, knight_death
+                                              at 0.048 -> 0.053); 4 x 96 energy checks
+                                              per round: the fit about 3x slower
+        96 directions ranked by the contour   0.924 18.0/8.8 0.871 19 (f045 gained;
+          score, the best 2 per limb, the     knight_death, mage_spawn_air lost, the
+          best 3 refitted (0.35 s a round)    latter at a lower energy 0.075 -> 0.070)
+        the same, the best 4 per limb         0.925 18.0/8.3 0.865 19 (f004, f045 gained;
+                                              knight_death, knight_throw, mage_spawn_air
+                                              lost)
+      Energies fall in 14-19 of the 31 but the successes do not rise: where the fits end
+      lower they are as often further from the truth (mage_spawn_air 16.7 -> 23.6 deg at
+      0.070). Not adopted
 """
 
 import argparse
