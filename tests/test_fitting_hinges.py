@@ -296,3 +296,18 @@ def test_the_basin_hop_flips_an_upper_arm_in_depth_without_a_folded_elbow(knight
     h, t = forward_kinematics(sk, res.deltas, res.root_translation)
     toward_viewer = (t[upper] - h[upper])[1] < 0
     assert toward_viewer == bone_flips
+
+
+def test_perpendicular_is_a_unit_vector_across_a_and_takes_the_second_axis_along_the_first():
+    from gesture3d_addon.core.rotations import perpendicular
+    rng = np.random.default_rng(5)
+    for a in list(rng.normal(size=(20, 3))) + [np.array([2.0, 0.0, 0.0]), np.array([0.0, 0.0, -3.0])]:
+        for first, then in (((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)), ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0))):
+            p = perpendicular(a, first, then)
+            assert np.isclose(np.linalg.norm(p), 1.0) and abs(p @ a) < 1e-12 * np.linalg.norm(a)
+    # along the first axis, the cross product with the second is taken
+    np.testing.assert_allclose(perpendicular(np.array([2.0, 0.0, 0.0])), [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(perpendicular(np.array([0.0, 0.0, 3.0]), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)),
+                               [0.0, 1.0, 0.0])
+    # elsewhere the first: a x first, normalised
+    np.testing.assert_allclose(perpendicular(np.array([0.0, 2.0, 0.0])), [0.0, 0.0, -1.0])

@@ -63,6 +63,15 @@ def axis_angle_to_matrix(rotvec: np.ndarray) -> np.ndarray:
     return eye + a * k + b * (k @ k)
 
 
+def perpendicular(a: np.ndarray, first=(1.0, 0.0, 0.0), then=(0.0, 1.0, 0.0)) -> np.ndarray:
+    """A unit vector perpendicular to ``a : (3,)``: ``a × first`` normalised, or ``a × then``
+    when ``a`` is (nearly) parallel to ``first``."""
+    p = np.cross(a, first)
+    if np.linalg.norm(p) < 1e-6:
+        p = np.cross(a, then)
+    return p / np.linalg.norm(p)
+
+
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The smallest rotation taking direction ``a : (3,)`` onto direction ``b : (3,)``,
     as a (3, 3) matrix."""
@@ -73,10 +82,7 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if s < 1e-12:
         if c > 0:
             return np.eye(3)
-        perp = np.cross(a, [1.0, 0.0, 0.0])
-        if np.linalg.norm(perp) < 1e-6:
-            perp = np.cross(a, [0.0, 1.0, 0.0])
-        return axis_angle_to_matrix(perp / np.linalg.norm(perp) * np.pi)
+        return axis_angle_to_matrix(perpendicular(a) * np.pi)
     return axis_angle_to_matrix(axis / s * np.arctan2(s, c))
 
 

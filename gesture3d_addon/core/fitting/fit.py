@@ -33,7 +33,7 @@ from scipy.spatial.transform import Rotation
 
 from ..drawing import resample_drawing
 from ..kinematics import joint_positions, propagate_deltas
-from ..rotations import axis_angle_to_matrix
+from ..rotations import axis_angle_to_matrix, perpendicular
 from .mesh import (SkinModel, build_skin_model, contour_edges, contour_samples, facing,
                    occluding_triangles, project, skin, slot_transforms)
 from .hinges import (folded_hinges, hinge_flips, hinge_pairs, hinge_violation, straightened_stubs,
@@ -1309,10 +1309,7 @@ def _turn_move_fit(problem: _Problem, deltas, t, e_best, unpaired, energy, opts:
             if np.linalg.norm(own) < 1e-12:
                 continue
             own = own / np.linalg.norm(own)
-            across = np.cross(own, [0.0, 1.0, 0.0])
-            if np.linalg.norm(across) < 1e-6:
-                across = np.cross(own, [1.0, 0.0, 0.0])
-            across /= np.linalg.norm(across)
+            across = perpendicular(own, (0.0, 1.0, 0.0), (1.0, 0.0, 0.0))
             for axis in (own, across, np.cross(own, across)):
                 poses += [_turn_chain(m, sk, deltas, k, None, axis_angle_to_matrix(axis * a),
                                       None) for a in angles]

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics import propagate_deltas
+from ..rotations import perpendicular
 from .search import _turn_chain, depth_flipped_limb, limb_chains, subtree_slots
 
 
@@ -115,10 +116,7 @@ def _swung(a, b, v):
                         + k * ((k * vr).sum(axis=1) * (1 - cr) / s[regular] ** 2)[:, None])
     flip = ~regular & (c <= 0)
     for i in np.flatnonzero(flip):
-        perp = np.cross(a[i], [1.0, 0.0, 0.0])
-        if np.linalg.norm(perp) < 1e-6:
-            perp = np.cross(a[i], [0.0, 1.0, 0.0])
-        perp /= np.linalg.norm(perp)
+        perp = perpendicular(a[i])
         out[i] = 2 * perp * (perp @ v[i]) - v[i]
     return out
 

@@ -29,7 +29,7 @@ from scipy.spatial import cKDTree
 
 from ..drawing import resample_drawing
 from ..kinematics import forward_kinematics, propagate_deltas
-from ..rotations import axis_angle_to_matrix, rotation_between
+from ..rotations import axis_angle_to_matrix, perpendicular, rotation_between
 from .visibility import OcclusionMap
 from .mesh import drawing_uv
 
@@ -74,10 +74,7 @@ def rotations_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     axis = np.cross(a[None], b)
     s = np.linalg.norm(axis, axis=1)
     c = b @ a
-    perp = np.cross(a, [1.0, 0.0, 0.0])
-    if np.linalg.norm(perp) < 1e-6:
-        perp = np.cross(a, [0.0, 1.0, 0.0])
-    perp /= np.linalg.norm(perp)
+    perp = perpendicular(a)
     k = np.where(s[:, None] > 1e-9, axis / np.maximum(s, 1e-12)[:, None], perp[None])
     ang = np.arctan2(s, c)
     K = np.zeros((len(b), 3, 3))

@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..rotations import rotation_between
+from ..rotations import perpendicular, rotation_between
 from .mesh import skin, slot_transforms
 
 #: depths tried along the target's line of sight, as fractions of the reachable half-span
@@ -113,10 +113,7 @@ def limb_end_poses(model, skeleton, deltas, t, scale, chain, target, posed=None)
         dist = np.clip(dist, abs(a - b) + 1e-6, a + b - 1e-6)
         cos_root = np.clip((a * a + dist * dist - b * b) / (2 * a * dist), -1.0, 1.0)
         radius = a * np.sqrt(1.0 - cos_root * cos_root)
-        p = np.cross(axis, [0.0, 0.0, 1.0])
-        if np.linalg.norm(p) < 1e-6:
-            p = np.cross(axis, [1.0, 0.0, 0.0])
-        p /= np.linalg.norm(p)
+        p = perpendicular(axis, (0.0, 0.0, 1.0), (1.0, 0.0, 0.0))
         q = np.cross(axis, p)
         for phi in np.radians(SWIVELS_DEG):
             new_mid = root + a * cos_root * axis + radius * (np.cos(phi) * p + np.sin(phi) * q)
