@@ -890,6 +890,12 @@ held out clean 0.893 20.1/6.8 0.838 12, committed 0.901 19.6/6.7 0.858 12):
       Energies fall in 14-19 of the 31 but the successes do not rise: where the fits end
       lower they are as often further from the truth (mage_spawn_air 16.7 -> 23.6 deg at
       0.070). Not adopted
+    turn_moves=1 made the default; both benchmarks re-run (9d420b5): the same successes as
+      turn_moves=3 (clean 20 of 31, held out 12 of 18, all 41 of 93 and 25 of 54).
+      scripts/benchmark.py --methods gesture3d_fit --cases '*_clean' --no-sheets --no-cli
+      at a65a0b2 (no turn move), 68aaa8e (3) and 9d420b5 (1), one after the other, nothing
+      else running: solve median 6.25 / 7.45 / 6.28 s, p90 8.95 / 9.98 / 8.59 s,
+      per-drawing ratio to no move 1.057 and 0.941 (19, 20, 20 successes)
 """
 
 import argparse
