@@ -864,7 +864,10 @@ held out clean 0.893 20.1/6.8 0.838 12, committed 0.901 19.6/6.7 0.858 12):
       same. The true left arms point behind the body (upper arm depth +0.93) or sideways
       and down: not the bind bend, not hanging either. A third candidate for the step,
       the part hung straight down (world -z), replayed on the saved pre-undrawn fits:
-      angles 19.1 -> 17.2, 18.8 -> 14.6 deg, PCK unchanged, 20 of 31: not adopted
+      angles 19.1 -> 17.2, 18.8 -> 14.6 deg, PCK unchanged, 20 of 31: not adopted. The
+      partner limb's bends mirrored (search.mirrored_limb_copies) as that candidate instead:
+      knight_use_item 19.1 -> 26.5, mage_use_item 18.8 -> 22.0 deg (PCK 0.86 -> 0.90), 20
+      of 31: not adopted
     one limb's truth grafted onto the fit (10 iterations at search_sigma, then a full
       refit): knight_use_item right arm 0.048 -> 0.041 (below the truth's own fit), the
       upper arm already within 2 deg, the forearm 55 deg off (pointed at the viewer);
