@@ -884,6 +884,9 @@ held out clean 0.893 20.1/6.8 0.838 12, committed 0.901 19.6/6.7 0.858 12):
                                               lower energy, 0.047 -> 0.032, knight_death
                                               at 0.048 -> 0.053); 4 x 96 energy checks
                                               per round: the fit about 3x slower
+          held out clean                      0.896 19.0/6.8 0.853 11 of 18 (against the
+                                              benchmark run's 12: cesiumman f033 lost at
+                                              21.9 deg)
         96 directions ranked by the contour   0.924 18.0/8.8 0.871 19 (f045 gained;
           score, the best 2 per limb, the     knight_death, mage_spawn_air lost, the
           best 3 refitted (0.35 s a round)    latter at a lower energy 0.075 -> 0.070)
