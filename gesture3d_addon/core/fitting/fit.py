@@ -192,8 +192,10 @@ class FitOptions:
                                         # 20.2/6.7 0.848 12 of 18, the solve ~16% slower (same-
                                         # hour A/B, the benchmark's clean 31: median 8.47 ->
                                         # 9.73 s); 1: 0.929 17.8/9.0 0.873 20 of 31 (the same
-                                        # successes), fit time ratio to 0 0.96 against 3's 1.14
-                                        # (same-hour dev-eval A/B on 11 clean drawings)
+                                        # successes; both benchmarks re-run, session 22: the
+                                        # same successes as 3); same-hour benchmark A/B on the
+                                        # clean 31, 0 / 3 / 1: solve median 6.25 / 7.45 /
+                                        # 6.28 s, per-drawing ratio to 0 1.06 and 0.94
     turn_move_deg: tuple = (-50.0, -25.0, 25.0, 50.0)
     turn_move_chains: bool = False      # ... and each limb chain without a left/right partner
                                         # (head, neck, tail) turned about its first bone's own
