@@ -254,7 +254,7 @@ def test_the_fit_straightens_a_stub_only_when_the_drawing_agrees(knight, drawn_t
     start = _stub_pose(sk, model, start_turn_deg)
     ev = problem.evaluate(start, np.zeros(3))
     e_start = problem.data_energy(ev, opts.sigma_eval) + problem.hinge_energy(start)
-    out, e_out = _straighten_stubs(problem, start, np.zeros(3), e_start)
+    out, _, e_out = _straighten_stubs(problem, start, np.zeros(3), e_start)
     wrist, fore = sk.index("wrist.l"), sk.index("lowerarm.l")
     assert np.allclose(out[wrist], out[fore], atol=1e-9) == straightened
     if straightened:
@@ -262,6 +262,34 @@ def test_the_fit_straightens_a_stub_only_when_the_drawing_agrees(knight, drawn_t
     else:
         # (the right arm's stubs are straight already: straightening them is a no-op)
         assert np.allclose(out, start, atol=1e-12) and e_out == pytest.approx(e_start, abs=1e-12)
+
+
+def test_a_bent_stub_is_straightened_with_its_limb_refitted_when_the_drawing_agrees(knight):
+    """The drawing has the left arm raised 50° with the wrist straight; the start has the
+    arm 10° lower and the wrist turned 60° up toward the drawn hand. Straightening the
+    wrist where it is raises the energy (0.045 -> 0.052: refused at tolerance 0), but
+    straightened with the arm refitted (the stubs held) the pose ends on the drawing: the
+    step takes that, and the wrist stays straight."""
+    from gesture3d_addon.core.fitting import FitOptions
+    from gesture3d_addon.core.fitting.fit import _Problem, _straighten_stubs
+    from gesture3d_addon.core.fitting.hinges import straightened_stubs, stub_slots
+    from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+    sk, model = knight
+    scale = 0.005
+    drawing = render_contour_drawing(sk, _stub_pose(sk, model, 0.0), np.zeros(3), scale)
+    problem = _Problem(sk, model, drawing, scale, FitOptions(stub_tolerance=0.0))
+    upper, wrist, fore = sk.index("upperarm.l"), sk.index("wrist.l"), sk.index("lowerarm.l")
+    start = _turned(sk, _stub_pose(sk, model, 60.0), upper, [0.0, np.radians(-10), 0.0])
+    e_start = problem.energy_at(start, np.zeros(3))
+    left = [k for k in stub_slots(model, sk) if sk.bone_names[model.posing_bones[k]].endswith(".l")]
+    assert problem.energy_at(straightened_stubs(model, sk, start, left), np.zeros(3)) > e_start
+    out, t, e_out = _straighten_stubs(problem, start, np.zeros(3), e_start)
+    assert e_out < e_start
+    assert np.allclose(out[wrist], out[fore], atol=1e-9)            # the wrist is straight
+    truth = _stub_pose(sk, model, 0.0)
+    arm_off = lambda d: np.degrees(np.arccos(np.clip((np.trace(d[upper].T @ truth[upper]) - 1) / 2, -1, 1)))
+    assert arm_off(start) == pytest.approx(10.0, abs=0.1)
+    assert arm_off(out) < 2.0                                       # the arm went back too
 
 
 @pytest.mark.parametrize("bone_flips", [True, False])

@@ -140,7 +140,8 @@ class FitOptions:
                                         # on the clean drawings)
     stub_tolerance: float = 0.01        # last step: a limb's stub bones (KayKit wrists and hands,
                                         # hinges.stub_slots) go back to their rest bend when the
-                                        # energy rises less than this (negative: off)
+                                        # energy rises less than this, as they are or else with
+                                        # the limb refitted around them (negative: off)
     stub_max_ratio: float = 0.5         # a stub is shorter than this × its limb's first bone
     undrawn_support: float = 0.2        # after the restarts: a limb (or the limb below its first
                                         # bone) that explains fewer drawing samples than this ×
@@ -611,10 +612,16 @@ def _init_state(problem: _Problem, deltas, t):
 
 
 class _Run:
-    """LM state of one start."""
+    """LM state of one start.
 
-    def __init__(self, problem: _Problem, deltas, t):
+    fixed_slots : posing slots whose rotation the LM leaves as it is (their parameters
+        taken out of every step), or None"""
+
+    def __init__(self, problem: _Problem, deltas, t, fixed_slots=None):
         self.p = problem
+        self.fixed = (None if fixed_slots is None or not len(fixed_slots) else
+                      (3 * np.asarray(fixed_slots, dtype=np.int64)[:, None]
+                       + np.arange(3)).reshape(-1))
         self.init = _init_state(problem, deltas, t)
         self.d, self.t = self.init[0].copy(), self.init[1].copy()
         self.sigma = problem.o.sigma_start
@@ -655,6 +662,11 @@ class _Run:
             self.iterations += 1
             e_cur = p.total(self.ev, self.sigma, self.d, self.t, self.init)
             A, g = p.normal_equations(self.ev, self.sigma, self.d, self.t, self.init)
+            if self.fixed is not None:
+                A[self.fixed, :] = 0.0
+                A[:, self.fixed] = 0.0
+                A[self.fixed, self.fixed] = 1.0
+                g[self.fixed] = 0.0
             diag = np.diag(A).copy()
             accepted = False
             for _try in range(5):
@@ -951,7 +963,7 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
     again from the pose they reached while a round lowers the energy, up to
     ``last_move_rounds``. The lowest energy
     wins; last, its stub bones (wrists, hands) go back to their rest bend where the energy
-    allows (:func:`_straighten_stubs`).
+    allows, as they are or with the limb refitted (:func:`_straighten_stubs`).
     """
     t0 = time.perf_counter()
     opts = _options(options)
@@ -1142,16 +1154,16 @@ def _fit(skeleton, graph, drawing, scale, initial_poses, options, searched=None)
                 break
     t_hop = time.perf_counter()
     br = runs[best]
-    final_d, final_e = _straighten_stubs(problem, br.d, br.t, energies[best])
+    final_d, final_t, final_e = _straighten_stubs(problem, br.d, br.t, energies[best])
     per_start = [{"start": i, "energy_initial": r.e0, "energy": energies[i],
                   "iterations": r.iterations, "continued": i in order[: max(1, opts.keep_starts)],
                   "reverted": r.reverted, "hop": i >= len(starts)}
                  for i, r in enumerate(runs)]
-    joints = joint_positions(skeleton, graph, final_d, br.t)
+    joints = joint_positions(skeleton, graph, final_d, final_t)
     t4 = time.perf_counter()
     timings = {"total": t4 - t0, "prepare": t1 - t0, "search": t_search - t1,
                "coarse": t2 - t_search, "fine": t3 - t2, "hop": t_hop - t3}
-    return FitResult(final_d, br.t, joints, float(final_e), per_start, timings, best)
+    return FitResult(final_d, final_t, joints, float(final_e), per_start, timings, best)
 
 
 def _stroke_target_move(problem: _Problem, deltas, t, e_cur, chains, energy, opts: FitOptions):
@@ -1224,10 +1236,10 @@ def _cross_grafted(problem: _Problem, graph, best: FitResult, donors):
     if d is best.deltas:
         return
     run = _full_refit(problem, d, t)
-    d, e = _straighten_stubs(problem, run.d, run.t, run.eval_energy())
+    d, t, e = _straighten_stubs(problem, run.d, run.t, run.eval_energy())
     if e < best.energy - 1e-9:
-        best.deltas, best.root_translation, best.energy = d, run.t, float(e)
-        best.joints_3d = joint_positions(skeleton, graph, d, run.t)
+        best.deltas, best.root_translation, best.energy = d, t, float(e)
+        best.joints_3d = joint_positions(skeleton, graph, d, t)
 
 
 def _coverage_move_fit(problem: _Problem, field, deltas, t, e_best, energy, opts: FitOptions):
@@ -1343,10 +1355,11 @@ def _refitted_below(problem: _Problem, poses, t, energy, n_refits, deltas, e_bes
     return run if run.eval_energy() < e_best - 1e-9 else None
 
 
-def _full_refit(problem: _Problem, deltas, t) -> _Run:
+def _full_refit(problem: _Problem, deltas, t, fixed_slots=None) -> _Run:
     """The :class:`_Run` from ``(deltas, t)`` after ``iterations`` LM iterations with
-    visibility, returned to its start when it ended above it (a basin hop's refit)."""
-    run = _Run(problem, deltas, t)
+    visibility, returned to its start when it ended above it (a basin hop's refit);
+    ``fixed_slots`` as :class:`_Run`'s."""
+    run = _Run(problem, deltas, t, fixed_slots)
     run.set_visibility(problem.o.visibility)
     run.iterate(problem.o.iterations)
     run.settle()
@@ -1354,23 +1367,36 @@ def _full_refit(problem: _Problem, deltas, t) -> _Run:
 
 
 def _straighten_stubs(problem: _Problem, deltas, t, e_best):
-    """``(deltas, energy)``: each limb's stub bones (hinges.stub_slots) put back at their rest
-    bend to the parent when the energy (``sigma_eval``, visibility, hinge term) rises by less
-    than ``stub_tolerance``: a ball of a hand barely shows which way the wrist turns, and
-    the fit's turn there fits noise (clean dev eval: depth order 0.799 -> 0.813, success
-    0.32 -> 0.35; CesiumMan's shoes, long parts on short bones, stay as fitted)."""
+    """``(deltas, t, energy)``: each limb's stub bones (hinges.stub_slots) put back at their
+    rest bend to the parent when the energy (``sigma_eval``, visibility, hinge term) rises
+    by less than ``stub_tolerance``: a ball of a hand barely shows which way the wrist
+    turns, and the fit's turn there fits noise (clean dev eval: depth order 0.799 -> 0.813,
+    success 0.32 -> 0.35; CesiumMan's shoes, long parts on short bones, stay as fitted).
+
+    A limb whose stubs stay bent is then tried once more, straightened and refitted with
+    the stubs held (:func:`_full_refit` with ``fixed_slots``), kept on the same tolerance:
+    a wrist folded back onto the forearm can have drawn the arm's strokes for it, so the
+    arm has to move when the hand is straightened (knight_hit: wrists 159° and 68° off, the
+    raw straightening +0.012 and +0.011, with the refit +0.001 and +0.007)."""
     o = problem.o
     if o.stub_tolerance < 0:
-        return deltas, e_best
+        return deltas, t, e_best
     from .search import limb_chains
     stubs = set(stub_slots(problem.m, problem.sk, o.stub_max_ratio).tolist())
+    groups = [ks for ks in ([k for k in chain if k in stubs]
+                            for chain in limb_chains(problem.m)[0]) if ks]
     d, e = deltas, e_best
-    for chain in limb_chains(problem.m)[0]:
-        ks = [k for k in chain if k in stubs]
-        if not ks:
-            continue
+    bent = []
+    for ks in groups:
         d2 = straightened_stubs(problem.m, problem.sk, d, ks)
         e2 = problem.energy_at(d2, t)
         if e2 < e + o.stub_tolerance:
             d, e = d2, e2
-    return d, e
+        elif not np.allclose(d2, d, rtol=0.0, atol=1e-12):
+            bent.append(ks)
+    for ks in bent:
+        run = _full_refit(problem, straightened_stubs(problem.m, problem.sk, d, ks), t, ks)
+        e2 = run.eval_energy()
+        if e2 < e + o.stub_tolerance:
+            d, t, e = run.d, run.t, e2
+    return d, t, e
