@@ -614,14 +614,17 @@ def _init_state(problem: _Problem, deltas, t):
 class _Run:
     """LM state of one start.
 
-    fixed_slots : posing slots whose rotation the LM leaves as it is (their parameters
-        taken out of every step), or None"""
+    free_slots : None (every parameter moves), or the posing slots whose rotations alone
+        the LM moves (every other rotation and the root translation are held)"""
 
-    def __init__(self, problem: _Problem, deltas, t, fixed_slots=None):
+    def __init__(self, problem: _Problem, deltas, t, free_slots=None):
         self.p = problem
-        self.fixed = (None if fixed_slots is None or not len(fixed_slots) else
-                      (3 * np.asarray(fixed_slots, dtype=np.int64)[:, None]
-                       + np.arange(3)).reshape(-1))
+        self.fixed = None
+        if free_slots is not None:
+            free = np.zeros(problem.n_params, dtype=bool)
+            for k in free_slots:
+                free[3 * k:3 * k + 3] = True
+            self.fixed = np.flatnonzero(~free)
         self.init = _init_state(problem, deltas, t)
         self.d, self.t = self.init[0].copy(), self.init[1].copy()
         self.sigma = problem.o.sigma_start
@@ -1355,11 +1358,11 @@ def _refitted_below(problem: _Problem, poses, t, energy, n_refits, deltas, e_bes
     return run if run.eval_energy() < e_best - 1e-9 else None
 
 
-def _full_refit(problem: _Problem, deltas, t, fixed_slots=None) -> _Run:
+def _full_refit(problem: _Problem, deltas, t, free_slots=None) -> _Run:
     """The :class:`_Run` from ``(deltas, t)`` after ``iterations`` LM iterations with
     visibility, returned to its start when it ended above it (a basin hop's refit);
-    ``fixed_slots`` as :class:`_Run`'s."""
-    run = _Run(problem, deltas, t, fixed_slots)
+    ``free_slots`` as :class:`_Run`'s."""
+    run = _Run(problem, deltas, t, free_slots)
     run.set_visibility(problem.o.visibility)
     run.iterate(problem.o.iterations)
     run.settle()
@@ -1373,8 +1376,9 @@ def _straighten_stubs(problem: _Problem, deltas, t, e_best):
     turns, and the fit's turn there fits noise (clean dev eval: depth order 0.799 -> 0.813,
     success 0.32 -> 0.35; CesiumMan's shoes, long parts on short bones, stay as fitted).
 
-    A limb whose stubs stay bent is then tried once more, straightened and refitted with
-    the stubs held (:func:`_full_refit` with ``fixed_slots``), kept on the same tolerance:
+    A limb whose stubs stay bent is then tried once more, straightened and its other bones
+    refitted, the rest of the pose held (:func:`_full_refit` with ``free_slots``), kept on
+    the same tolerance:
     a wrist folded back onto the forearm can have drawn the arm's strokes for it, so the
     arm has to move when the hand is straightened (knight_hit: wrists 159° and 68° off, the
     raw straightening +0.012 and +0.011, with the refit +0.001 and +0.007)."""
@@ -1383,19 +1387,20 @@ def _straighten_stubs(problem: _Problem, deltas, t, e_best):
         return deltas, t, e_best
     from .search import limb_chains
     stubs = set(stub_slots(problem.m, problem.sk, o.stub_max_ratio).tolist())
-    groups = [ks for ks in ([k for k in chain if k in stubs]
-                            for chain in limb_chains(problem.m)[0]) if ks]
     d, e = deltas, e_best
     bent = []
-    for ks in groups:
+    for chain in limb_chains(problem.m)[0]:
+        ks = [k for k in chain if k in stubs]
+        if not ks:
+            continue
         d2 = straightened_stubs(problem.m, problem.sk, d, ks)
         e2 = problem.energy_at(d2, t)
         if e2 < e + o.stub_tolerance:
             d, e = d2, e2
         elif not np.allclose(d2, d, rtol=0.0, atol=1e-12):
-            bent.append(ks)
-    for ks in bent:
-        run = _full_refit(problem, straightened_stubs(problem.m, problem.sk, d, ks), t, ks)
+            bent.append((ks, [k for k in chain if k not in stubs]))
+    for ks, limb in bent:
+        run = _full_refit(problem, straightened_stubs(problem.m, problem.sk, d, ks), t, limb)
         e2 = run.eval_energy()
         if e2 < e + o.stub_tolerance:
             d, t, e = run.d, run.t, e2
