@@ -902,6 +902,46 @@ held out clean 0.893 20.1/6.8 0.838 12, committed 0.901 19.6/6.7 0.858 12):
       at a65a0b2 (no turn move), 68aaa8e (3) and 9d420b5 (1), one after the other, nothing
       else running: solve median 6.25 / 7.45 / 6.28 s, p90 8.95 / 9.98 / 8.59 s,
       per-drawing ratio to no move 1.057 and 0.941 (19, 20, 20 successes)
+Measured 2026-12-21, session 23 (the benchmark's fit re-run first: clean 0.929 17.8/9.0
+0.873 20, as committed; two runs side by side, times not comparable):
+
+    knight_hit's fit (1.00, 24.7 deg) has wrist.l 159 and wrist.r 68 deg off (the truth's
+      wrists within 3 deg of their rest bend) and lowerleg.l 99. Its stubs straightened
+      raise the energy 0.012 and 0.011, just above stub_tolerance (0.01): the angle would
+      be 11.5 deg. Refitted with the straightened stubs held, +0.0075 (11.9 deg). The
+      truth-start fit ends at 0.046, below the fit's 0.055; grafting its left arm onto the
+      straightened fit and refitting ends at 0.0517. With straight stubs the limb search
+      and the coverage move find nothing lower either (0.0598, 0.0593): the folded wrist
+      had taken the arm's strokes
+    the stub step's second pass (a limb whose stubs stay bent: straightened, refitted,
+      kept at the same tolerance), replayed on session 21's saved fits: the whole pose
+      refitted with the stubs held, all limbs at once 20 -> 21 of 31 (knight_hit), limb
+      by limb 20 -> 22 (knight_hit, barbarian_interact at 19.1 deg); held out 12 -> 12
+    in the fit (dev eval, clean 31 / held out clean 18):
+        stub_tolerance=0.02, no second pass  0.929 17.2/9.1 0.882 22 (cesiumman f004 18.1
+                                             deg, knight_hit 11.6; knight_throw 15.0 ->
+                                             18.2 at energy 0.034 -> 0.071)
+        second pass, the whole pose refitted 0.930 17.6/9.2 0.882 22 (barbarian_interact
+          (the stubs held), 0.01           19.3 deg, knight_hit 17.1: the refit moved
+                                             the right leg, lowerleg.r 7 -> 41 deg)
+          held out                           0.895 19.6/6.7 0.843 12
+        the same at 0.02                     0.928 17.0/9.3 0.887 22 (as 0.02 without the
+                                             pass but for CesiumMan's shoes: f010 8.2 ->
+                                             10.4, f039 PCK 1.00 -> 0.96)
+          held out                           0.898 19.4/6.6 0.848 12
+        second pass, the limb's other bones  0.929 17.0/9.2 0.887 22 (cesiumman f004 25.3
+          refitted (the rest held), 0.01:    -> 18.1 deg, knight_hit 24.7 -> 12.1; f045
+          adopted                            23.8 -> 20.9)
+          held out                           0.898 19.2/6.8 0.848 12
+      scripts/benchmark.py --methods gesture3d_fit --cases '*_clean' gives the dev eval's
+      successes case by case (the whole-pose variant at 0.01 and 0.02: 22 of 31 each)
+    held-out failures from the truth (--starts truth): barbarian_death_b ends at 0.055
+      (5.7 deg) against the fit's 0.064, mage_hit_b at 0.042 (4.8 deg) against 0.072:
+      search failures. barbarian_death_b's true left shin and foot point away from the
+      viewer, nearly end-on (the fit has the thigh toward the viewer, the foot 164 deg
+      off); its truth-start left leg grafted onto the fit is lower before any refit
+      (0.0625 against 0.0639), but the limb search moves two bones and carries the foot
+      at its fitted bend (78 deg against the truth's 20)
 """
 
 import argparse
