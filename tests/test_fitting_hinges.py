@@ -268,8 +268,9 @@ def test_a_bent_stub_is_straightened_with_its_limb_refitted_when_the_drawing_agr
     """The drawing has the left arm raised 50° with the wrist straight; the start has the
     arm 10° lower and the wrist turned 60° up toward the drawn hand. Straightening the
     wrist where it is raises the energy (0.045 -> 0.052: refused at tolerance 0), but
-    straightened with the arm refitted (the stubs held) the pose ends on the drawing: the
-    step takes that, and the wrist stays straight."""
+    straightened with the arm's other bones refitted (the rest of the pose held) the pose
+    ends on the drawing (0.028, the upper arm within 1.3°): the step takes that, with the
+    wrist straight and the root where it was."""
     from gesture3d_addon.core.fitting import FitOptions
     from gesture3d_addon.core.fitting.fit import _Problem, _straighten_stubs
     from gesture3d_addon.core.fitting.hinges import straightened_stubs, stub_slots
@@ -285,6 +286,7 @@ def test_a_bent_stub_is_straightened_with_its_limb_refitted_when_the_drawing_agr
     assert problem.energy_at(straightened_stubs(model, sk, start, left), np.zeros(3)) > e_start
     out, t, e_out = _straighten_stubs(problem, start, np.zeros(3), e_start)
     assert e_out < e_start
+    assert np.array_equal(t, np.zeros(3))                          # the root is held
     assert np.allclose(out[wrist], out[fore], atol=1e-9)            # the wrist is straight
     truth = _stub_pose(sk, model, 0.0)
     arm_off = lambda d: np.degrees(np.arccos(np.clip((np.trace(d[upper].T @ truth[upper]) - 1) / 2, -1, 1)))

@@ -1374,14 +1374,16 @@ def _straighten_stubs(problem: _Problem, deltas, t, e_best):
     rest bend to the parent when the energy (``sigma_eval``, visibility, hinge term) rises
     by less than ``stub_tolerance``: a ball of a hand barely shows which way the wrist
     turns, and the fit's turn there fits noise (clean dev eval: depth order 0.799 -> 0.813,
-    success 0.32 -> 0.35; CesiumMan's shoes, long parts on short bones, stay as fitted).
+    success 0.32 -> 0.35; CesiumMan's shoes, long parts on short bones, rarely pass it).
 
-    A limb whose stubs stay bent is then tried once more, straightened and its other bones
-    refitted, the rest of the pose held (:func:`_full_refit` with ``free_slots``), kept on
-    the same tolerance:
-    a wrist folded back onto the forearm can have drawn the arm's strokes for it, so the
-    arm has to move when the hand is straightened (knight_hit: wrists 159° and 68° off, the
-    raw straightening +0.012 and +0.011, with the refit +0.001 and +0.007)."""
+    A limb whose stubs stay bent is then tried once more: straightened, its other bones
+    refitted with the rest of the pose held (:func:`_full_refit` with ``free_slots``), kept
+    on the same tolerance. A wrist folded back onto the forearm can have taken the arm's
+    strokes, so the arm has to move when the hand is straightened. (knight_hit's fit: wrists
+    159° and 68° off; straightened as they stand +0.0117 and +0.0112, with the arm refitted
+    -0.0003 and +0.0073. Benchmark clean successes 20 -> 22 of 31: knight_hit and
+    cesiumman f004, whose shoes are stubs too.) Refitting the whole pose instead also
+    moved knight_hit's right leg (lowerleg.r 7° -> 41°)."""
     o = problem.o
     if o.stub_tolerance < 0:
         return deltas, t, e_best
