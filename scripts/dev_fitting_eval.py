@@ -935,6 +935,9 @@ Measured 2026-12-21, session 23 (the benchmark's fit re-run first: clean 0.929 1
           held out                           0.898 19.2/6.8 0.848 12
       scripts/benchmark.py --methods gesture3d_fit --cases '*_clean' gives the dev eval's
       successes case by case (the whole-pose variant at 0.01 and 0.02: 22 of 31 each)
+    the same at 6fa149f (before) and 0fbdc71 (the limb-alone pass), one after the other,
+      nothing else running: 20 -> 22 of 31 (cesiumman f004, knight_hit), solve median 8.74
+      -> 9.29 s, p90 12.66 -> 12.24 s, per-drawing ratio median 1.003
     held-out failures from the truth (--starts truth): barbarian_death_b ends at 0.055
       (5.7 deg) against the fit's 0.064, mage_hit_b at 0.042 (4.8 deg) against 0.072:
       search failures. barbarian_death_b's true left shin and foot point away from the
