@@ -944,7 +944,16 @@ Measured 2026-12-21, session 23 (the benchmark's fit re-run first: clean 0.929 1
       viewer, nearly end-on (the fit has the thigh toward the viewer, the foot 164 deg
       off); its truth-start left leg grafted onto the fit is lower before any refit
       (0.0625 against 0.0639), but the limb search moves two bones and carries the foot
-      at its fitted bend (78 deg against the truth's 20)
+      at its fitted bend (78 deg against the truth's 20); the foot put at its rest bend
+      before the limb search finds nothing lower. mage_hit_b: every limb of its truth-start
+      fit grafted onto the fit at once and refitted ends at 0.039 (5.2 deg), one limb at a
+      time no lower than 0.067: the limbs are wrong together
+    every limb of each hop donor (the other fits and the searched starts) grafted at once,
+      10 LM iterations at search_sigma, kept when lower (scratch option, removed): clean
+      0.890 20.3/8.3 0.868 19 (knight_throw, fox_survey_f033, fox_walk_f014 lost; fox_run_
+      f017 ends at 0.103 against 0.041: another path), held out 0.907 18.4/7.0 0.848 12
+      (mage_hit_b 32.3 -> 20.8 deg, fox_run_f010 25.1 -> 21.1), the fit 1.7-2.4x slower:
+      not adopted
 """
 
 import argparse
