@@ -954,6 +954,13 @@ Measured 2026-12-21, session 23 (the benchmark's fit re-run first: clean 0.929 1
       f017 ends at 0.103 against 0.041: another path), held out 0.907 18.4/7.0 0.848 12
       (mage_hit_b 32.3 -> 20.8 deg, fox_run_f010 25.1 -> 21.1), the fit 1.7-2.4x slower:
       not adopted
+    session 15's twist removal replayed on this session's saved fits (each limb chain's
+      bones' twist relative to the posing parent since rest, about the rest segment,
+      removed with the joints kept, per chain when the energy rises less than 0.003;
+      scratch): 22 -> 22 of 31. KayKit angles do not move (its bone axes are the
+      segments); the Fox's do (fox_run_f017 23.8 -> 21.3, f006 37.3 -> 34.7, fox_walk_f014
+      17.8 -> 18.8), CesiumMan's both ways (f010 8.2 -> 8.9, f020 6.2 -> 5.7, f045 20.9 ->
+      21.0): not adopted
 """
 
 import argparse
