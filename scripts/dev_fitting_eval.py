@@ -949,9 +949,9 @@ Measured 2026-12-21, session 23 (the benchmark's fit re-run first: clean 0.929 1
       fit grafted onto the fit at once and refitted ends at 0.039 (5.2 deg), one limb at a
       time no lower than 0.067: the limbs are wrong together. Its truth-start lower legs
       (shin, foot and toes, relative to the thigh) grafted one at a time: right 0.0718 ->
-      0.0643 (26.0 deg), left -> 0.0700 (26.1 deg) before any refit; its feet alone, or
-      the shins carrying the fitted feet, no lower: the foot's bend to the shin has to
-      change with the shin, which no move makes
+      0.0643 (26.0 deg), left -> 0.0700 (26.1 deg) before any refit; its feet alone
+      (foot and toes) raise it (0.0759, 0.0774). The limb search turns a shin with the
+      foot carried at its fitted bend; no move changes that bend with the shin
     every limb of each hop donor (the other fits and the searched starts) grafted at once,
       10 LM iterations at search_sigma, kept when lower (scratch option, removed): clean
       0.890 20.3/8.3 0.868 19 (knight_throw, fox_survey_f033, fox_walk_f014 lost; fox_run_
