@@ -952,6 +952,12 @@ Measured 2026-12-21, session 23 (the benchmark's fit re-run first: clean 0.929 1
       0.0643 (26.0 deg), left -> 0.0700 (26.1 deg) before any refit; its feet alone
       (foot and toes) raise it (0.0759, 0.0774). The limb search turns a shin with the
       foot carried at its fitted bend; no move changes that bend with the shin
+    a last move searching each limb's second and third bones (forearm and wrist, shin and
+      foot; the first kept), the 4 proposals of least energy refitted as the coverage
+      move's (scratch option distal_moves=4, removed): clean 0.927 18.2/9.4 0.873 21 of 31
+      (knight_death lost, 15.1 -> 27.7 deg), held out 0.890 18.6/6.7 0.858 13 of 18
+      (barbarian_death_b gained at PCK 0.90 and 17.2 deg; mage_hit_b 32.3 -> 27.9), the
+      fit about 40% slower: one success traded for another, not adopted
     every limb of each hop donor (the other fits and the searched starts) grafted at once,
       10 LM iterations at search_sigma, kept when lower (scratch option, removed): clean
       0.890 20.3/8.3 0.868 19 (knight_throw, fox_survey_f033, fox_walk_f014 lost; fox_run_
