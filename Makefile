@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test extension benchmark benchmark-holdout bench-cases clean
+.PHONY: demo test extension benchmark benchmark-holdout benchmark-fresh bench-cases clean
 
 $(STAMP): requirements.txt
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "Python 3.11 is needed (set PYTHON=/path/to/python3.11)"; exit 2; }
@@ -31,9 +31,17 @@ benchmark-holdout: $(STAMP)
 		--out benchmarks/holdout/REPORT.md --results benchmarks/holdout/results.json \
 		--sheets-dir benchmarks/holdout/sheets
 
+# a second held-out set (benchmarks/fresh/), made after choices were made with the first
+# one's numbers in view
+benchmark-fresh: $(STAMP)
+	$(PY) scripts/benchmark.py --cases-dir benchmarks/fresh/cases \
+		--out benchmarks/fresh/REPORT.md --results benchmarks/fresh/results.json \
+		--sheets-dir benchmarks/fresh/sheets
+
 bench-cases: $(STAMP)
 	$(PY) scripts/make_benchmark.py
 	$(PY) scripts/make_benchmark.py --set holdout
+	$(PY) scripts/make_benchmark.py --set fresh
 
 clean:
 	rm -rf build dist out

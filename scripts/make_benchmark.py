@@ -188,8 +188,37 @@ HOLDOUT_POSES = [
     ("fox", "Walk", 20, -55.0, -4.0),
     ("fox", "Run", 10, 50.0, 6.0),
 ]
+# A second held-out set (``--set fresh`` -> benchmarks/fresh/), made in session 24 after
+# choices had been made with the first one's numbers in view: the poses were drawn by
+# random.Random(20261221) (4 clip frames per KayKit character, 3 per other character, no
+# frame within 2 of one in the other sets, yaw uniform in ±60° — the Fox's |yaw| in
+# 45–60° —, pitch in ±10°) and written here before any solver ran on them.
+FRESH_POSES = [
+    ("knight", "Death_A", 4, 22.0, 1.0),
+    ("knight", "Hit_B", 9, -44.0, -9.0),
+    ("knight", "Idle_A", 22, 19.0, 0.0),
+    ("knight", "Spawn_Ground", 5, -42.0, 0.0),
+    ("barbarian", "Death_A", 14, 1.0, -6.0),
+    ("barbarian", "Death_B", 13, -8.0, 3.0),
+    ("barbarian", "Interact", 18, 20.0, 1.0),
+    ("barbarian", "Spawn_Ground", 3, -23.0, 4.0),
+    ("mage", "Death_B", 43, -33.0, 6.0),
+    ("mage", "Use_Item", 11, 12.0, 6.0),
+    ("mage", "Idle_A", 6, -48.0, 8.0),
+    ("mage", "PickUp", 30, -7.0, 5.0),
+    ("cesiumman", "Anim_0", 25, -27.0, 3.0),
+    ("cesiumman", "Anim_0", 36, 8.0, 2.0),
+    ("cesiumman", "Anim_0", 42, 7.0, -9.0),
+    ("riggedfigure", "Anim_0", 23, 19.0, -5.0),
+    ("riggedfigure", "Anim_0", 16, 28.0, 4.0),
+    ("riggedfigure", "Anim_0", 9, 42.0, 5.0),
+    ("fox", "Survey", 16, -45.0, 6.0),
+    ("fox", "Survey", 78, -56.0, -7.0),
+    ("fox", "Run", 3, -51.0, -8.0),
+]
 SETS = {"main": (POSES, ROOT / "benchmarks" / "cases"),
-        "holdout": (HOLDOUT_POSES, ROOT / "benchmarks" / "holdout" / "cases")}
+        "holdout": (HOLDOUT_POSES, ROOT / "benchmarks" / "holdout" / "cases"),
+        "fresh": (FRESH_POSES, ROOT / "benchmarks" / "fresh" / "cases")}
 
 MARGIN = 0.06          # of the drawing's larger side
 FIG_H_SVG = 500.0      # rest height of each character in SVG units (sets its scale s)
@@ -372,7 +401,7 @@ def overview_sheet(out_dir, manifest, characters, png):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--set", default="main", choices=sorted(SETS),
-                    help="main: the benchmark; holdout: drawings kept out of all tuning")
+                    help="main: the benchmark; holdout, fresh: drawings kept out of all tuning")
     ap.add_argument("--out", default=None, help="default: the set's cases folder")
     ap.add_argument("--only", default=None, help="comma-separated character keys")
     ap.add_argument("--sheet", default=None, help="also write an overview PNG of the cases "

@@ -18,7 +18,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
 
 
-@pytest.mark.parametrize("set_name, key", [("main", "fox"), ("holdout", "riggedfigure")])
+@pytest.mark.parametrize("set_name, key", [("main", "fox"), ("holdout", "riggedfigure"),
+                                               ("fresh", "cesiumman")])
 def test_regenerating_cases_reproduces_committed_files(tmp_path, set_name, key):
     import make_benchmark
 
