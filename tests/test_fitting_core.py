@@ -633,6 +633,49 @@ def test_bind_start_centres_the_skins_outline_not_the_joints():
         bind_starts(sk, g, drawing, scale, [0.0], centre="hips")
 
 
+def test_bind_start_puts_its_top_on_a_much_shorter_drawings_top(knight_skeleton):
+    """``top_when_shorter``: on a Knight drawing cut to 80% of the standing height (a
+    crouch is drawn that short) a skin-placed start has its top on the drawing's top,
+    still centred across; centred, its top stands a tenth of the height above it. A drawing
+    of the full height, or one less short than the ratio, gets the centred start."""
+    from gesture3d_addon.core.drawing import Drawing
+    from gesture3d_addon.core.fitting import bind_starts
+    from gesture3d_addon.core.fitting.fit import skin_model_for
+    from gesture3d_addon.core.fitting.mesh import skin, slot_transforms
+    sk, g = knight_skeleton
+    model = skin_model_for(sk)
+    scale = 0.005
+    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    full = render_contour_drawing(sk, bind, np.zeros(3), scale)
+    lo, hi = full.bbox()
+    cut = lo[1] + 0.8 * (hi[1] - lo[1])                     # SVG y down: the feet go
+    short = Drawing([s[s[:, 1] <= cut] for s in full.strokes if (s[:, 1] <= cut).sum() >= 2])
+    s_lo, s_hi = short.bbox()
+
+    def skin_box(start):
+        R, T, _ = slot_transforms(model, sk, start[0], start[1])
+        p2 = project(skin(model, R, T), scale)
+        return p2.min(axis=0), p2.max(axis=0)
+
+    (top,) = bind_starts(sk, g, short, scale, [0.0], centre="skin", top_when_shorter=0.9)
+    (centred,) = bind_starts(sk, g, short, scale, [0.0], centre="skin")
+    height = hi[1] - lo[1]
+    b_lo, b_hi = skin_box(top)
+    assert abs(b_lo[1] - s_lo[1]) < 1e-6 * height
+    assert abs((b_lo[0] + b_hi[0]) / 2 - (s_lo[0] + s_hi[0]) / 2) < 1e-6 * height
+    c_lo, c_hi = skin_box(centred)
+    assert s_lo[1] - c_lo[1] > 0.09 * height                # centred: 10% too high
+    assert np.allclose(top[0], centred[0])                  # the same pose, placed lower
+    # less short than the ratio, or not short: centred
+    (kept,) = bind_starts(sk, g, short, scale, [0.0], centre="skin", top_when_shorter=0.7)
+    assert np.array_equal(kept[1], centred[1])
+    (whole,) = bind_starts(sk, g, full, scale, [0.0], centre="skin", top_when_shorter=0.9)
+    (whole_centred,) = bind_starts(sk, g, full, scale, [0.0], centre="skin")
+    assert np.array_equal(whole[1], whole_centred[1])
+    with pytest.raises(ValueError):
+        bind_starts(sk, g, short, scale, [0.0], top_when_shorter=-1.0)
+
+
 def test_restarts_keep_the_lowest_energy_fit(knight_skeleton):
     """``restarts``: each list of starts is fitted on its own and the lowest final energy
     wins; the first list wins a tie; the restart on a forked process (``workers=2``) gives

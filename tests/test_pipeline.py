@@ -61,3 +61,39 @@ def test_a_drawing_of_100k_points_is_solved_with_bounded_samples(knight):
     r = session.solve(Drawing(strokes, "scribble"), scale=0.0051, method="gesture3d")
     assert np.all(np.isfinite(r.deltas)) and np.all(np.isfinite(r.heads))
     assert sum(len(s) for s in r.samples) <= 60_000
+
+
+def test_the_restart_of_a_much_shorter_drawing_starts_with_its_top_on_the_drawings_top(
+        knight, monkeypatch):
+    """A Knight drawn at 80% of its standing height (a crouch): the fit's restart gets its
+    bind starts with the skin's top on the drawing's top
+    (``pipeline.FIT_RESTART_TOP_WHEN_SHORTER``), not centred a tenth of the height above."""
+    from gesture3d_addon.core import fitting, pipeline
+    from gesture3d_addon.core.drawing import Drawing
+    from gesture3d_addon.core.fitting.fit import skin_model_for
+    from gesture3d_addon.core.fitting.mesh import project, render_contour_drawing, skin, slot_transforms
+    _, session = knight
+    sk, scale = session.skeleton, 0.005
+    full = render_contour_drawing(sk, np.tile(np.eye(3), (sk.n_bones, 1, 1)), np.zeros(3), scale)
+    lo, hi = full.bbox()
+    cut = lo[1] + 0.8 * (hi[1] - lo[1])
+    short = Drawing([s[s[:, 1] <= cut] for s in full.strokes if (s[:, 1] <= cut).sum() >= 2])
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def fit_ahead(skeleton, graph, drawing, s, restarts, **kw):
+        seen["restarts"] = restarts
+        raise Stop
+
+    monkeypatch.setattr(fitting, "FitAhead", fit_ahead)
+    with pytest.raises(Stop):
+        session.solve(short, scale=scale, method="gesture3d_fit")
+    (starts,) = seen["restarts"]
+    assert len(starts) == len(pipeline.FIT_RESTART_YAWS_DEG)
+    model = skin_model_for(sk)
+    for d, t in starts:
+        R, T, _ = slot_transforms(model, sk, d, t)
+        top = project(skin(model, R, T), scale)[:, 1].min()     # SVG y points down
+        assert abs(top - short.bbox()[0][1]) < 1e-6 * (hi[1] - lo[1])

@@ -1,6 +1,7 @@
 """Initial poses for the fit that need no 2D matching: the bind pose turned about the
 vertical (view z) axis, its joints' or its skin's 2D box centred on the drawing's bounding
-box (offset-0 drawing frame)."""
+box, or its top on the drawing's top when the drawing is much shorter (offset-0 drawing
+frame)."""
 from __future__ import annotations
 
 import numpy as np
@@ -13,7 +14,8 @@ from .mesh import project, skin, slot_transforms
 DEFAULT_YAWS_DEG = (-45.0, 0.0, 45.0)
 
 
-def bind_starts(skeleton, graph, drawing, scale, yaws_deg=DEFAULT_YAWS_DEG, centre="joints"):
+def bind_starts(skeleton, graph, drawing, scale, yaws_deg=DEFAULT_YAWS_DEG, centre="joints",
+                top_when_shorter=0.0):
     """``[(deltas (B, 3, 3), root_translation (3,)), ...]``: one per yaw (degrees, about
     world +Z through the posing root's head), each with the 2D box of its posed joints
     (``centre="joints"``) or of its posed skin (``"skin"``; the joints' when the skeleton
@@ -21,9 +23,18 @@ def bind_starts(skeleton, graph, drawing, scale, yaws_deg=DEFAULT_YAWS_DEG, cent
 
     The drawing outlines the skin, and the two differ most for characters with hats, robes
     or tails: centring the joints' box puts the KayKit Mage, whose hat stands far above
-    the head bone, a tenth of the drawing's diagonal too high."""
+    the head bone, a tenth of the drawing's diagonal too high.
+
+    top_when_shorter : a ratio r (0: never). Where the drawing's box is less than r × the
+        start's box high, the start's box top goes on the drawing's top (still centred
+        across). A figure drawn much shorter than it stands is crouched, kneeling or bent
+        over; its head is still the top of the drawing, and centred, the start has the head
+        and torso (most of a KayKit character's outline) below their strokes and the legs
+        through the drawing's bottom edge, which the limb search cannot undo."""
     if centre not in ("joints", "skin"):
         raise ValueError(f"bind_starts: centre must be 'joints' or 'skin', not {centre!r}")
+    if not 0.0 <= top_when_shorter:
+        raise ValueError(f"bind_starts: top_when_shorter must be a ratio >= 0, not {top_when_shorter!r}")
     lo, hi = drawing.bbox()
     model = None
     if centre == "skin" and len(skeleton.triangles):
@@ -43,6 +54,9 @@ def bind_starts(skeleton, graph, drawing, scale, yaws_deg=DEFAULT_YAWS_DEG, cent
         else:
             p2 = project_to_drawing(joint_positions(skeleton, graph, d, np.zeros(3)), scale, (0.0, 0.0))
         shift = (lo + hi) / 2 - (p2.min(axis=0) + p2.max(axis=0)) / 2
+        start_height, drawn_height = np.ptp(p2[:, 1]), hi[1] - lo[1]
+        if drawn_height < top_when_shorter * start_height:
+            shift[1] = lo[1] - p2[:, 1].min()          # SVG y points down: the tops meet
         out.append((d, np.array([shift[0] * scale, 0.0, -shift[1] * scale])))
     return out
 
