@@ -442,6 +442,13 @@ main benchmark (`BENCHMARKS.md`) does not have. It checks a change; nothing is t
 
 """
 
+FRESH_NOTE = """This is the **second held-out set** (`make benchmark-fresh`), made in session 24 after
+choices had been made with the first held-out set's numbers in view: 21 clip frames and
+views drawn at random (`FRESH_POSES` in `scripts/make_benchmark.py`), written before any
+solver ran on them. It checks the solver; nothing is tuned on it.
+
+"""
+
 
 def write_markdown(path, rows, cases, methods, pattern, elapsed, jobs, sheets, cli_rows=(),
                    cases_dir=CASES_DIR, extra_args=""):
@@ -450,11 +457,14 @@ def write_markdown(path, rows, cases, methods, pattern, elapsed, jobs, sheets, c
         per_char[c["char_key"]] = per_char.get(c["char_key"], 0) + 1
     per_char_s = ", ".join(f"{k} {v}" for k, v in sorted(per_char.items()))
     base = [r.get("base_mb") for r in rows if r.get("base_mb")]
-    holdout = Path(cases_dir).resolve() == (ROOT / "benchmarks" / "holdout" / "cases").resolve()
+    set_name, set_note = "", ""
+    for name, note in (("holdout", HOLDOUT_NOTE), ("fresh", FRESH_NOTE)):
+        if Path(cases_dir).resolve() == (ROOT / "benchmarks" / name / "cases").resolve():
+            set_name, set_note = name, note
     text = MD_INTRO.format(n_cases=len(cases), per_char=per_char_s,
                            base_mb=f"{min(base):.0f}" if base else "–",
-                           set_note=HOLDOUT_NOTE if holdout else "",
-                           make_args=" --set holdout" if holdout else "", run_args=extra_args,
+                           set_note=set_note,
+                           make_args=f" --set {set_name}" if set_name else "", run_args=extra_args,
                            cases_dir=os.path.relpath(Path(cases_dir).resolve(), ROOT))
     chars = sorted(per_char)
     perts = [p for p in PERTURBATION_ORDER if any(c["gt"]["perturbation"] == p for c in cases)]

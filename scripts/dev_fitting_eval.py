@@ -1010,6 +1010,15 @@ Measured 2026-12-21, session 24 (baselines: session 23's runs at 0fbdc71, clean 
                                              centred starts), barbarian_death_b 0.086
       the ratio 0.9 was chosen with the held-out numbers in view (r = 1 shows the held-out
       gain without a threshold; 0.9 keeps the benchmark's drawings that stand as they were)
+    a hanging limb, replayed on the r = 0.9 fits (scratch): each limb chain at its bind bend
+      with its first bone turned (smallest rotation) to point down in its parent's frame,
+      where the bind points it 45-135 deg from down (the KayKit T-pose arms; not heads),
+      kept when the energy is lower: lower in 3 of 31 clean drawings and none of the 18
+      held out -- knight_use_item 0.0756 -> 0.0494 (19.1 -> 17.0 deg), mage_use_item
+      0.0785 -> 0.0644 (18.8 -> 14.9), barbarian_pickup 0.170 -> 0.135 (38.8 -> 41.8); a
+      full refit after it: knight_use_item 0.0485, PCK 0.81 -> 0.86, mage_use_item 0.0538,
+      0.86 -> 0.86. The arm hidden behind the body hangs forward in both truths; no
+      success gained: not adopted
 """
 
 import argparse
