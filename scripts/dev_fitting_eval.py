@@ -1019,6 +1019,12 @@ Measured 2026-12-21, session 24 (baselines: session 23's runs at 0fbdc71, clean 
       full refit after it: knight_use_item 0.0485, PCK 0.81 -> 0.86, mage_use_item 0.0538,
       0.86 -> 0.86. The arm hidden behind the body hangs forward in both truths; no
       success gained: not adopted
+    a second held-out set, benchmarks/fresh (make_benchmark.py --set fresh: 21 random clip
+      frames and views, written before any solver ran on them), scripts/benchmark.py once
+      at 40c6f27 (all methods) and, for the clean drawings, at 0fbdc71: 15 of 21 clean
+      successes with either (only barbarian_death_a_f014, 0.83 of the standing height,
+      changes: PCK 0.29 -> 0.43, failing). Its barbarian_spawn_ground_f003 is refused as
+      a wrong scale: the clip has the character at a fifth of its size at frame 3
 """
 
 import argparse
