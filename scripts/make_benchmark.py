@@ -180,7 +180,7 @@ HOLDOUT_POSES = [
     ("barbarian", "Use_Item", 25, 30.0, -6.0),
     ("barbarian", "Death_B", 20, 10.0, 8.0),
     ("mage", "Death_A", 10, 35.0, -3.0),
-    ("mage", "Spawn_Ground", 8, -20.0, 5.0),
+    ("mage", "Spawn_Ground", 10, -20.0, 5.0),   # frame 8 until session 24 (see FULL_SIZE_TOL)
     ("mage", "Hit_B", 12, 50.0, -2.0),
     ("cesiumman", "Anim_0", 14, 35.0, 4.0),
     ("cesiumman", "Anim_0", 33, -50.0, -6.0),
@@ -197,11 +197,11 @@ FRESH_POSES = [
     ("knight", "Death_A", 4, 22.0, 1.0),
     ("knight", "Hit_B", 9, -44.0, -9.0),
     ("knight", "Idle_A", 22, 19.0, 0.0),
-    ("knight", "Spawn_Ground", 5, -42.0, 0.0),
+    ("knight", "Spawn_Ground", 10, -42.0, 0.0),       # drawn: frame 5 (see FULL_SIZE_TOL)
     ("barbarian", "Death_A", 14, 1.0, -6.0),
     ("barbarian", "Death_B", 13, -8.0, 3.0),
     ("barbarian", "Interact", 18, 20.0, 1.0),
-    ("barbarian", "Spawn_Ground", 3, -23.0, 4.0),
+    ("barbarian", "Spawn_Ground", 15, -23.0, 4.0),    # drawn: frame 3 (see FULL_SIZE_TOL)
     ("mage", "Death_B", 43, -33.0, 6.0),
     ("mage", "Use_Item", 11, 12.0, 6.0),
     ("mage", "Idle_A", 6, -48.0, 8.0),
@@ -220,6 +220,16 @@ SETS = {"main": (POSES, ROOT / "benchmarks" / "cases"),
         "holdout": (HOLDOUT_POSES, ROOT / "benchmarks" / "holdout" / "cases"),
         "fresh": (FRESH_POSES, ROOT / "benchmarks" / "fresh" / "cases")}
 
+#: A pose's bones may differ from their rest length by at most this share (median over the
+#: evaluated bones): the KayKit Spawn clips scale the whole character up from nothing
+#: (Spawn_Ground: 0.20 of its size at frame 3, 0.47 at 5, 0.87 at 8, 0.99 at 10, 1 from
+#: 11), and a pose with bones of other lengths is no pose of the rig (the solver keeps
+#: bone lengths by construction). Until session 24 the generator did not check: the
+#: held-out Mage Spawn_Ground frame 8 and the fresh set's Knight frame 5 and Barbarian
+#: frame 3 were such frames. Each was replaced by the first later frame of its clip at
+#: full size that keeps 2 frames from the other sets' frames of that character and clip
+#: (10, 10 and 15).
+FULL_SIZE_TOL = 0.02
 MARGIN = 0.06          # of the drawing's larger side
 FIG_H_SVG = 500.0      # rest height of each character in SVG units (sets its scale s)
 PROPORTION_VARIANTS = [("arms", 1.3), ("legs", 0.7), ("arms", 0.7), ("legs", 1.3)]
@@ -245,6 +255,15 @@ def plan_cases(poses=None):
         plan.append((i, PERTURBATIONS[(2 * i) % 4]))
         plan.append((i, PERTURBATIONS[(2 * i + 1) % 4]))
     return plan
+
+
+def bone_size(joints, rest_joints, bones) -> float:
+    """Median over ``bones`` of each bone's length in ``joints`` over its length in
+    ``rest_joints`` (both ``{bone: (head (3,), tail (3,))}``): 1 for a pose of the rig."""
+    def length(j, b):
+        return float(np.linalg.norm(np.subtract(j[b][1], j[b][0])))
+    return float(np.median([length(joints, b) / length(rest_joints, b) for b in bones
+                            if length(rest_joints, b) > 1e-9]))
 
 
 def _project(P, s):
@@ -284,6 +303,7 @@ def generate(out_dir, only=None, log=print, poses=None):
         characters[key] = {"path": cfg["path"], "parents": parents,
                             "eval_bones": list(cfg["eval_bones"])}
         char.set_rest()
+        rest_joints = char.joints_3d()
         rest = np.concatenate([v for v, _, _ in char.deformed_parts()])
         rest_h = float(np.ptp(rest[:, 2]))
         s = round_sig(rest_h / FIG_H_SVG)
@@ -297,6 +317,11 @@ def generate(out_dir, only=None, log=print, poses=None):
             rng = np.random.default_rng(seed_of(name))
             char.set_pose(clip, frame, yaw, pitch, cfg["base_yaw"])
             joints = char.joints_3d()
+            size = bone_size(joints, rest_joints, cfg["eval_bones"])
+            if abs(size - 1.0) > FULL_SIZE_TOL:
+                raise SystemExit(f"{name}: the clip {clip} has the character's bones at {size:.2f} "
+                                 f"of their length at frame {frame}; a pose keeps bone lengths, "
+                                 f"so pick a frame where the character is at full size")
             parts = char.deformed_parts()
             params = {}
             step = rest_h / 260.0

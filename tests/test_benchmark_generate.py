@@ -75,3 +75,15 @@ def _assert_svg_close(new: str, old: str, where: str):
     far = [(x, y) for x, y in zip(a, b) if not _numbers_close(x, y, 0.11)]
     assert all(abs(x - y) <= 0.005 * height for x, y in far), (where, far[:5])
     assert len(far) <= 0.01 * len(a), (where, len(far), len(a))
+
+
+def test_a_clip_frame_that_scales_the_character_is_refused(tmp_path):
+    """The KayKit Spawn clips grow the character from nothing: at Spawn_Ground frame 5 its
+    bones are at half their length, which no pose of the rig has, so the generator stops
+    with a message instead of writing a case nothing can solve."""
+    import make_benchmark
+
+    with pytest.raises(SystemExit, match="0.47 of their length.*full size"):
+        make_benchmark.generate(tmp_path, only={"knight"}, log=lambda *a: None,
+                                poses=[("knight", "Spawn_Ground", 5, 0.0, 0.0)])
+    assert not list(tmp_path.glob("*.json"))
