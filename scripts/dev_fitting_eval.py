@@ -978,8 +978,10 @@ Measured 2026-12-21, session 24 (baselines: session 23's runs at 0fbdc71, clean 
     held-out lost fits from the truth (--starts truth): knight_spawn_ground ends at 0.043
       (PCK 1.00, 8.3 deg) against the fit's 0.352 (0.52): a search failure; mage_death_a
       at 0.071 (0.86, 11.9 deg, not a success even so) against 0.498; mage_spawn_ground
-      starts at 0.566 from the truth and ends at 0.299 (0.90, 29.3 deg): the energy's
-      failure. knight_spawn_ground is crouched: the drawing is 0.84 of the standing
+      starts at 0.566 from the truth and ends at 0.299 (0.90, 29.3 deg): its frame 8 has
+      the clip's bones at 0.87 of their length (the Spawn clips grow the character from
+      nothing), a truth no pose of the rig reaches; the case is now frame 10 (full size,
+      make_benchmark.FULL_SIZE_TOL). knight_spawn_ground is crouched: the drawing is 0.84 of the standing
       skin's height, and the centred bind starts have the helmet and torso a twelfth of
       the height below their strokes and the feet through the drawing's bottom
     the drawing's height over the bind skin's (clean): 9 drawings below 0.9 -- benchmark
@@ -1024,7 +1026,10 @@ Measured 2026-12-21, session 24 (baselines: session 23's runs at 0fbdc71, clean 
       at 40c6f27 (all methods) and, for the clean drawings, at 0fbdc71: 15 of 21 clean
       successes with either (only barbarian_death_a_f014, 0.83 of the standing height,
       changes: PCK 0.29 -> 0.43, failing). Its barbarian_spawn_ground_f003 is refused as
-      a wrong scale: the clip has the character at a fifth of its size at frame 3
+      a wrong scale: the clip has the character at a fifth of its size at frame 3, and
+      knight_spawn_ground_f005 at 0.47 (PCK 0.10); with the generator's new size check
+      both became the first full-size frames (15, 10), as did the held-out
+      mage_spawn_ground (8 -> 10), and both sets were run again (README)
 """
 
 import argparse

@@ -60,9 +60,11 @@ FIT_RESTART_YAWS_DEG = (-50.0, -10.0, 30.0)
 #: 0.9 of the standing height (4 benchmark, 5 held out): knight_spawn_ground's energy
 #: 0.352 -> 0.056, PCK@0.05 0.52 -> 1.00, gained; the other 8 pass or fail as before; every
 #: drawing at or above the ratio fits as before, to the bit: benchmark 22 of 31 as before,
-#: held out 12 -> 13 of 18. Top-aligned whenever shorter (ratio 1): 21 of 31 (cesiumman
-#: f039 and fox_survey_f033 lost, barbarian_interact gained), 13 of 18. The ratio was
-#: chosen with the held-out numbers in view (scripts/dev_fitting_eval.py, session 24).
+#: held out 12 -> 13 of 18 (its mage_spawn_ground then frame 8, since replaced: the clip
+#: had the character at 0.87 of its size). Top-aligned whenever shorter (ratio 1): 21 of
+#: 31 (cesiumman f039 and fox_survey_f033 lost, barbarian_interact gained), 13 of 18. The
+#: ratio was chosen with the held-out numbers in view (scripts/dev_fitting_eval.py,
+#: session 24).
 FIT_RESTART_TOP_WHEN_SHORTER = 0.9
 #: The last this many of the bind starts are searched by the fit's child process while the
 #: matcher runs here (the others, after the matcher, here: the two processes then finish
