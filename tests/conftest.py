@@ -110,3 +110,25 @@ def bones_error(sk, bones, deltas, t, truth, t_truth, unit):
     ht, tlt = forward_kinematics(sk, truth, t_truth)
     return max(np.linalg.norm(h[bones] - ht[bones], axis=1).max(),
                np.linalg.norm(tl[bones] - tlt[bones], axis=1).max()) / unit
+
+
+def bind_drawing_cut(sk, scale, share):
+    """``(full, short)``: the contour drawing of ``sk``'s bind pose at ``scale`` and the
+    same with everything below ``share`` of its height cut off (the feet go first: SVG y
+    points down), as a crouch is drawn shorter than the figure stands."""
+    import numpy as np
+    from gesture3d_addon.core.drawing import Drawing
+    from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+    full = render_contour_drawing(sk, np.tile(np.eye(3), (sk.n_bones, 1, 1)), np.zeros(3), scale)
+    lo, hi = full.bbox()
+    cut = lo[1] + share * (hi[1] - lo[1])
+    return full, Drawing([s[s[:, 1] <= cut] for s in full.strokes if (s[:, 1] <= cut).sum() >= 2])
+
+
+def posed_skin_2d(sk, deltas, t, scale):
+    """``(V, 2)`` the skin of ``sk`` posed at ``(deltas, t)``, in drawing (SVG) units."""
+    from gesture3d_addon.core.fitting.fit import skin_model_for
+    from gesture3d_addon.core.fitting.mesh import project, skin, slot_transforms
+    model = skin_model_for(sk)
+    R, T, _ = slot_transforms(model, sk, deltas, t)
+    return project(skin(model, R, T), scale)

@@ -638,23 +638,16 @@ def test_bind_start_puts_its_top_on_a_much_shorter_drawings_top(knight_skeleton)
     crouch is drawn that short) a skin-placed start has its top on the drawing's top,
     still centred across; centred, its top stands a tenth of the height above it. A drawing
     of the full height, or one less short than the ratio, gets the centred start."""
-    from gesture3d_addon.core.drawing import Drawing
+    from conftest import bind_drawing_cut, posed_skin_2d
     from gesture3d_addon.core.fitting import bind_starts
-    from gesture3d_addon.core.fitting.fit import skin_model_for
-    from gesture3d_addon.core.fitting.mesh import skin, slot_transforms
     sk, g = knight_skeleton
-    model = skin_model_for(sk)
     scale = 0.005
-    bind = np.tile(np.eye(3), (sk.n_bones, 1, 1))
-    full = render_contour_drawing(sk, bind, np.zeros(3), scale)
+    full, short = bind_drawing_cut(sk, scale, 0.8)
     lo, hi = full.bbox()
-    cut = lo[1] + 0.8 * (hi[1] - lo[1])                     # SVG y down: the feet go
-    short = Drawing([s[s[:, 1] <= cut] for s in full.strokes if (s[:, 1] <= cut).sum() >= 2])
     s_lo, s_hi = short.bbox()
 
     def skin_box(start):
-        R, T, _ = slot_transforms(model, sk, start[0], start[1])
-        p2 = project(skin(model, R, T), scale)
+        p2 = posed_skin_2d(sk, start[0], start[1], scale)
         return p2.min(axis=0), p2.max(axis=0)
 
     (top,) = bind_starts(sk, g, short, scale, [0.0], centre="skin", top_when_shorter=0.9)

@@ -68,16 +68,12 @@ def test_the_restart_of_a_much_shorter_drawing_starts_with_its_top_on_the_drawin
     """A Knight drawn at 80% of its standing height (a crouch): the fit's restart gets its
     bind starts with the skin's top on the drawing's top
     (``pipeline.FIT_RESTART_TOP_WHEN_SHORTER``), not centred a tenth of the height above."""
+    from conftest import bind_drawing_cut, posed_skin_2d
     from gesture3d_addon.core import fitting, pipeline
-    from gesture3d_addon.core.drawing import Drawing
-    from gesture3d_addon.core.fitting.fit import skin_model_for
-    from gesture3d_addon.core.fitting.mesh import project, render_contour_drawing, skin, slot_transforms
     _, session = knight
     sk, scale = session.skeleton, 0.005
-    full = render_contour_drawing(sk, np.tile(np.eye(3), (sk.n_bones, 1, 1)), np.zeros(3), scale)
+    full, short = bind_drawing_cut(sk, scale, 0.8)
     lo, hi = full.bbox()
-    cut = lo[1] + 0.8 * (hi[1] - lo[1])
-    short = Drawing([s[s[:, 1] <= cut] for s in full.strokes if (s[:, 1] <= cut).sum() >= 2])
     seen = {}
 
     class Stop(Exception):
@@ -92,8 +88,6 @@ def test_the_restart_of_a_much_shorter_drawing_starts_with_its_top_on_the_drawin
         session.solve(short, scale=scale, method="gesture3d_fit")
     (starts,) = seen["restarts"]
     assert len(starts) == len(pipeline.FIT_RESTART_YAWS_DEG)
-    model = skin_model_for(sk)
     for d, t in starts:
-        R, T, _ = slot_transforms(model, sk, d, t)
-        top = project(skin(model, R, T), scale)[:, 1].min()     # SVG y points down
+        top = posed_skin_2d(sk, d, t, scale)[:, 1].min()        # SVG y points down
         assert abs(top - short.bbox()[0][1]) < 1e-6 * (hi[1] - lo[1])
