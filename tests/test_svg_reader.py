@@ -324,6 +324,19 @@ def test_error_root_not_svg():
     raises("<html><body/></html>", "root element", "<html>")
 
 
+def test_error_root_viewbox_of_no_size():
+    body = '<path d="M10 10 L90 90"/>'
+    raises(svg(body, 'viewBox="0 0 0 100"'), "viewBox '0 0 0 100'", "zero width or height",
+           "remove it")
+    raises(svg(body, 'viewBox="0 0 100 -5"'), "negative width or height")
+    # a nested viewBox of no size hides its own content only; an unreadable root one is
+    # ignored, as renderers do
+    d = read_svg(svg(body + '<svg width="10" height="10" viewBox="0 0 0 0">'
+                            '<path d="M0 0 L5 5"/></svg>'))
+    assert len(d.strokes) == 1
+    assert len(read_svg(svg(body, 'viewBox="0 0 abc 100"')).strokes) == 1
+
+
 def test_error_no_visible_strokes():
     msg = raises(svg('<defs><circle r="5"/></defs><text>hi</text>'), "no visible strokes")
     assert "export the drawing's strokes as SVG paths" in msg

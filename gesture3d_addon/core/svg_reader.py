@@ -589,6 +589,7 @@ class _Collector:
 
     def collect(self) -> list:
         root = self.root
+        self._check_root_viewbox(root)
         viewport = self._root_viewport(root)
         props = _style(root)
         if props.get("display") == "none":
@@ -608,6 +609,19 @@ class _Collector:
 
     def _fail(self, elem: ET.Element, problem: str, todo: str = "fix it or re-export the drawing"):
         raise Gesture3DInputError(f"The SVG {self.name}: {self._where(elem)}: {problem}: {todo}.")
+
+    def _check_root_viewbox(self, root: ET.Element):
+        """A root viewBox of zero or negative width or height renders nothing (SVG 2
+        §8.6): refused, where a nested one only hides its own content."""
+        try:
+            vb = _numbers(root.get("viewBox", ""), "viewBox")
+        except _PathDataError:
+            return      # unreadable: ignored, as renderers do
+        if len(vb) == 4 and (vb[2] <= 0 or vb[3] <= 0):
+            self._fail(root, f"its viewBox {root.get('viewBox').strip()!r} has a "
+                             f"{'zero' if min(vb[2], vb[3]) == 0 else 'negative'} width or "
+                             "height, so the drawing shows nothing",
+                       "give the viewBox the drawing's size or remove it")
 
     def _root_viewport(self, root: ET.Element) -> tuple[float, float]:
         """``(w, h)`` of the root user space, for percentages (viewBox, else 300×150)."""
