@@ -653,3 +653,61 @@ def test_storyboard_holds_back_undo_while_it_runs(knight):
     assert fake._job.index == 1 and key_frames(knight, "hips") == {1}
     assert modal(fake, bpy.context, ev(type="TIMER", value="NOTHING")) == {"FINISHED"}
     assert key_frames(knight, "hips") == {1, 5}
+
+
+def _turning_camera(turn_deg=30.0, frames=(1, 5)):
+    """An orthographic scene camera facing the character at ``frames[0]`` and turned
+    ``turn_deg`` about the vertical, around it, at ``frames[1]`` (keyed)."""
+    cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    cam.data.type = "ORTHO"
+    bpy.context.scene.collection.objects.link(cam)
+    bpy.context.scene.camera = cam
+    for f, deg in zip(frames, (0.0, turn_deg)):
+        a = np.radians(deg)
+        cam.location = (10.0 * np.sin(a), -10.0 * np.cos(a), 1.0)
+        cam.rotation_euler = (np.pi / 2, 0.0, a)
+        cam.keyframe_insert("location", frame=f)
+        cam.keyframe_insert("rotation_euler", frame=f)
+    bpy.context.scene.frame_set(frames[0])
+    return cam
+
+
+def _view_at(cam, frame):
+    from gesture3d_addon.blender.grease_pencil import view_from_world
+    scene = bpy.context.scene
+    current = scene.frame_current
+    scene.frame_set(frame)
+    view = view_from_world(cam)
+    scene.frame_set(current)
+    return view
+
+
+def test_grease_pencil_is_seen_through_the_camera_of_its_own_frame(knight):
+    """A camera keyed to turn between the storyboard's drawings: each drawing is read, and
+    the rig seen, through the camera as it stands at the drawing's frame, as posing that
+    frame alone with the scene there does; each frame keeps its own view."""
+    cam = _turning_camera(30.0, frames=(1, 5))
+    make_gp(knight, frames=(1, 5))
+    front, turned = _view_at(cam, 1), _view_at(cam, 5)
+    assert not np.allclose(front, turned, atol=1e-3)
+    assert bpy.ops.gesture3d.pose_all_frames() == {"FINISHED"}
+    sols = {f: state.SOLUTIONS[(knight.name, f)] for f in (1, 5)}
+    assert np.allclose(sols[1].view_from_world, front, atol=1e-9)
+    assert np.allclose(sols[5].view_from_world, turned, atol=1e-9)
+    assert sols[1].session is not sols[5].session
+    from_storyboard = sols[5].current.root_translation.copy()
+    # the same frame posed alone, the scene standing at it
+    bpy.context.scene.frame_set(5)
+    s = bpy.context.scene.gesture3d
+    s.use_current_frame = True
+    assert bpy.ops.gesture3d.pose_from_drawing() == {"FINISHED"}
+    alone = state.SOLUTIONS[(knight.name, 5)]
+    assert np.allclose(alone.view_from_world, turned, atol=1e-9)
+    assert np.allclose(alone.current.root_translation, from_storyboard, atol=1e-9)
+    # ... and posed at frame 5 from frame 1: the camera of frame 5 again, the scene kept at 1
+    bpy.context.scene.frame_set(1)
+    s.use_current_frame, s.frame = False, 5
+    assert bpy.ops.gesture3d.pose_from_drawing() == {"FINISHED"}
+    again = state.SOLUTIONS[(knight.name, 5)]
+    assert np.allclose(again.view_from_world, turned, atol=1e-9)
+    assert np.allclose(again.current.root_translation, from_storyboard, atol=1e-9)

@@ -2,6 +2,8 @@
 operators and the benchmark share."""
 from __future__ import annotations
 
+import contextlib
+
 import bpy
 import numpy as np
 
@@ -43,18 +45,10 @@ class CharacterSession:
         """Rebuild the skeleton when the rig stands elsewhere at ``frame`` (None: the current
         frame) than where it was built — object animation on the armature, its parent or its
         meshes: the drawing is seen in the world at that frame. The current frame is kept."""
-        scene = bpy.context.scene
-        current = scene.frame_current
-        go = frame is not None and int(frame) != current
-        if go:
-            scene.frame_set(int(frame))
-        try:
+        with scene_at_frame(bpy.context.scene, frame):
             placement = _placement(self.armature)
             if placement.shape != self._placement.shape or not np.array_equal(placement, self._placement):
                 self._build()
-        finally:
-            if go:
-                scene.frame_set(current)
 
     @classmethod
     def load(cls, character_path: str, armature: str | None = None, bones=None) -> "CharacterSession":
@@ -112,6 +106,21 @@ class CharacterSession:
     @property
     def scene(self):
         return bpy.context.scene
+
+
+@contextlib.contextmanager
+def scene_at_frame(scene, frame):
+    """Evaluate ``scene`` at ``frame`` (None: as it is) inside the block, and go back to the
+    current frame after it."""
+    current = scene.frame_current
+    go = frame is not None and int(frame) != current
+    if go:
+        scene.frame_set(int(frame))
+    try:
+        yield scene
+    finally:
+        if go:
+            scene.frame_set(current)
 
 
 def _placement(armature) -> np.ndarray:

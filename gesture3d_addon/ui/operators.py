@@ -20,19 +20,27 @@ from ..core.svg_reader import read_svg
 from . import state
 
 
-def settings_drawing(context, settings, frame=None):
-    """The drawing chosen in ``settings``: ``(drawing, scale, anchor, view_from_world)``."""
+def settings_drawing(scene, settings, frame=None, svg_path=None):
+    """The drawing chosen in ``settings``: ``(drawing, scale, anchor, view_from_world)``.
+
+    A Grease Pencil drawing is read as the scene stands at ``frame`` (None: the current
+    frame): the scene's camera then (markers may switch it), where it and the strokes are
+    then, the armature's depth then. ``svg_path``: this SVG file instead of the panel's."""
     from ..blender.grease_pencil import drawing_from_grease_pencil, view_from_world
+    from ..blender.session import scene_at_frame
     if settings.source == "SVG":
-        if not settings.svg_path:
-            raise Gesture3DInputError("No SVG file chosen: pick the drawing's SVG file in the Gesture3D panel.")
-        return read_svg(bpy.path.abspath(settings.svg_path)), svg_scale(settings), "ground", None
+        if svg_path is None:
+            if not settings.svg_path:
+                raise Gesture3DInputError("No SVG file chosen: pick the drawing's SVG file in the Gesture3D panel.")
+            svg_path = bpy.path.abspath(settings.svg_path)
+        return read_svg(svg_path), svg_scale(settings), "ground", None
     gp = require_grease_pencil(settings)
-    camera = context.scene.camera
-    arm = settings.armature
-    depth = arm.matrix_world.translation[:] if arm is not None else None
-    drawing = drawing_from_grease_pencil(gp, settings.layer or None, frame, camera, depth)
-    return drawing, 1.0, "drawing", view_from_world(camera)
+    with scene_at_frame(scene, frame):
+        camera = scene.camera
+        arm = settings.armature
+        depth = arm.matrix_world.translation[:] if arm is not None else None
+        drawing = drawing_from_grease_pencil(gp, settings.layer or None, frame, camera, depth)
+        return drawing, 1.0, "drawing", view_from_world(camera)
 
 
 def method(settings) -> str:
@@ -131,7 +139,7 @@ class GESTURE3D_OT_pose_from_drawing(bpy.types.Operator):
         try:
             arm = require_armature(settings)
             frame = target_frame(context, settings)
-            drawing, scale, anchor, view = settings_drawing(context, settings, frame)
+            drawing, scale, anchor, view = settings_drawing(context.scene, settings, frame)
             wm.progress_update(1)
             session = CharacterSession(arm, view_from_world=view)
             wm.progress_update(2)

@@ -18,9 +18,14 @@ import traceback
 import bpy
 
 from ..core.errors import Gesture3DInputError
-from ..core.svg_reader import read_svg
 from . import state
-from .operators import require_armature, require_grease_pencil, solve, svg_scale
+from .operators import require_armature, require_grease_pencil, settings_drawing, solve
+
+
+def _view_key(view) -> bytes:
+    """The exact bytes of a view rotation (None: the Front view), a dictionary key."""
+    import numpy as np
+    return np.eye(3).tobytes() if view is None else np.asarray(view, float).tobytes()
 
 
 class StoryboardJob:
@@ -60,6 +65,9 @@ class StoryboardJob:
             self.items = [(f"{gp.name}@{f}", f) for f in frames]
             self.view = view_from_world(context.scene.camera)
         self.session = CharacterSession(arm, view_from_world=self.view)
+        # one session per view: a camera that moves (or markers that switch it) between the
+        # drawings sees the rig otherwise, and each frame's kept solutions keep their own
+        self._sessions = {_view_key(self.view): self.session}
         self.index = 0
         self.done: list[int] = []
         self.failed: list[tuple[int, str]] = []
@@ -80,14 +88,16 @@ class StoryboardJob:
         """End the run at the drawing last taken, for ``why`` (the keys made are kept)."""
         self.stopped = (self.items[max(self.index - 1, 0)][1], why)
 
-    def _drawing(self, label, frame, arm):
-        if self.settings.source == "SVG":
-            return read_svg(label), svg_scale(self.settings), "ground"
-        from ..blender.grease_pencil import drawing_from_grease_pencil
-        s = self.settings
-        depth = arm.matrix_world.translation[:]
-        return (drawing_from_grease_pencil(s.grease_pencil, s.layer or None, frame, self.scene.camera, depth),
-                1.0, "drawing")
+    def _session_for(self, view, arm):
+        """The character's session seen through ``view`` ((3, 3), None: the Front view),
+        bound to ``arm``."""
+        from ..blender.session import CharacterSession
+        key = _view_key(view)
+        session = self._sessions.get(key)
+        if session is None:
+            session = self._sessions[key] = CharacterSession(arm, view_from_world=view)
+        session.armature = arm
+        return session
 
     def step(self) -> bool:
         """Pose the next drawing; True while drawings remain."""
@@ -105,21 +115,23 @@ class StoryboardJob:
         except Gesture3DInputError as exc:
             self.stop(str(exc))
             return False
-        self.session.armature = arm
         try:
-            drawing, scale, anchor = self._drawing(label, frame, arm)
-            result = solve(self.session, self.settings, drawing, scale, anchor, frame)
-            self.session.apply(result, frame=frame)
+            # the Grease Pencil drawing as the scene stands at its frame (camera, depth)
+            drawing, scale, anchor, view = settings_drawing(
+                self.scene, self.settings, frame, svg_path=label if self.settings.source == "SVG" else None)
+            session = self._session_for(view, arm)
+            result = solve(session, self.settings, drawing, scale, anchor, frame)
+            session.apply(result, frame=frame)
         except Gesture3DInputError as exc:
             self.failed.append((frame, str(exc)))
         else:
             self.done.append(frame)
             if result.undrawn_bones:
                 self.undrawn.append((frame, list(result.undrawn_bones)))
-            warning = self.session.constraint_warning()
+            warning = session.constraint_warning()
             if warning:
                 self.warned.append((frame, warning))
-            state.remember(self.armature_name, frame, result, self.session, drawing, self.view)
+            state.remember(self.armature_name, frame, result, session, drawing, view)
         return not self.finished
 
     def handle_event(self, event_type: str, value: str = "PRESS", step=None) -> str:
