@@ -622,6 +622,19 @@ def test_storyboard_stops_when_the_armature_goes_during_the_run(knight):
     assert key_frames(knight, "hips") == {1}
 
 
+def test_storyboard_stops_when_its_grease_pencil_goes_during_the_run(knight):
+    gp = make_gp(knight, frames=(1, 5, 9))
+    fake = _modal_fake()
+    ev = types.SimpleNamespace(type="TIMER", value="NOTHING")
+    assert GESTURE3D_OT_pose_all_frames.modal(fake, bpy.context, ev) == {"RUNNING_MODAL"}
+    _delete(gp)
+    assert GESTURE3D_OT_pose_all_frames.modal(fake, bpy.context, ev) == {"FINISHED"}
+    (level, msg), = fake.reports
+    assert level == {"ERROR"} and msg.startswith("Stopped at frame 5: Grease Pencil object 'Storyboard'") \
+        and "deleted?" in msg and "1 of 3" in msg and "kept" in msg, msg
+    assert key_frames(knight, "hips") == {1}
+
+
 def test_storyboard_internal_error_ends_the_run_and_keeps_the_keys(knight, monkeypatch):
     from gesture3d_addon.ui import storyboard
     make_gp(knight, frames=(1, 5, 9))

@@ -34,7 +34,8 @@ class StoryboardJob:
     items : list of ``(label, frame)``; ``done`` : frames keyed; ``failed`` : ``(frame,
     message)`` of drawings that could not be posed (reported, the others still posed);
     ``stopped`` : ``(frame, message)`` when the run could not go on (the armature deleted,
-    renamed or put in Edit Mode meanwhile, an internal error), else None: the keys already
+    renamed or put in Edit Mode meanwhile, the Grease Pencil object deleted, an internal
+    error), else None: the keys already
     made are kept.
     """
 
@@ -112,6 +113,8 @@ class StoryboardJob:
                 raise Gesture3DInputError(
                     f"The Gesture3D panel's armature changed from '{self.armature_name}' to '{arm.name}' "
                     "during the run: run Pose All Frames again.")
+            if self.settings.source != "SVG":
+                require_grease_pencil(self.settings)    # the drawings' object, gone meanwhile?
         except Gesture3DInputError as exc:
             self.stop(str(exc))
             return False
