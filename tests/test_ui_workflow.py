@@ -606,32 +606,22 @@ def test_undo_of_next_solution_keeps_the_panel_and_previous_in_step(knight, monk
     assert ("label", "No pose made in this session yet") in log, log
 
 
-def test_storyboard_stops_when_the_armature_goes_during_the_run(knight):
-    """The modal run gives the event loop a turn between drawings: a rig deleted meanwhile
-    ends the run with an ERROR that keeps the keys made, instead of a KeyError that leaves
-    the timer and progress bar behind."""
-    make_gp(knight, frames=(1, 5, 9))
-    fake = _modal_fake()
-    ev = types.SimpleNamespace(type="TIMER", value="NOTHING")
-    assert GESTURE3D_OT_pose_all_frames.modal(fake, bpy.context, ev) == {"RUNNING_MODAL"}
-    _delete(knight)
-    assert GESTURE3D_OT_pose_all_frames.modal(fake, bpy.context, ev) == {"FINISHED"}
-    (level, msg), = fake.reports
-    assert level == {"ERROR"} and msg.startswith("Stopped at frame 5: Armature") and "1 of 3" in msg \
-        and "kept" in msg, msg
-    assert key_frames(knight, "hips") == {1}
-
-
-def test_storyboard_stops_when_its_grease_pencil_goes_during_the_run(knight):
+@pytest.mark.parametrize("gone, says", [("armature", "Armature 'Rig_Medium'"),
+                                         ("grease_pencil", "Grease Pencil object 'Storyboard'")])
+def test_storyboard_stops_when_its_objects_go_during_the_run(knight, gone, says):
+    """The modal run gives the event loop a turn between drawings: a rig, or the drawings'
+    Grease Pencil object, deleted meanwhile ends the run with an ERROR that keeps the keys
+    made, instead of a KeyError that leaves the timer and progress bar behind (or a failure
+    for every drawing left)."""
     gp = make_gp(knight, frames=(1, 5, 9))
     fake = _modal_fake()
     ev = types.SimpleNamespace(type="TIMER", value="NOTHING")
     assert GESTURE3D_OT_pose_all_frames.modal(fake, bpy.context, ev) == {"RUNNING_MODAL"}
-    _delete(gp)
+    _delete(knight if gone == "armature" else gp)
     assert GESTURE3D_OT_pose_all_frames.modal(fake, bpy.context, ev) == {"FINISHED"}
     (level, msg), = fake.reports
-    assert level == {"ERROR"} and msg.startswith("Stopped at frame 5: Grease Pencil object 'Storyboard'") \
-        and "deleted?" in msg and "1 of 3" in msg and "kept" in msg, msg
+    assert level == {"ERROR"} and msg.startswith(f"Stopped at frame 5: {says}") and "deleted?" in msg \
+        and "1 of 3" in msg and "kept" in msg, msg
     assert key_frames(knight, "hips") == {1}
 
 
