@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gesture3d_addon.core.fitting.scale import PROBE_FACTORS, best_factor, probe_scale
+from gesture3d_addon.core.fitting.scale import PROBE_FACTORS, REFINE_FACTORS, best_factor, probe_scale, refine_scale
 from gesture3d_addon.core.pipeline import estimate_scale
 
 
@@ -43,9 +43,44 @@ def test_probe_finds_the_scale_a_drawing_was_made_at(knight, off):
     assert again == probed and np.array_equal(energies, energies_2)
 
 
-def test_auto_scale_with_the_default_method_is_the_probed_one(knight, monkeypatch):
-    """``scale='auto'``: the default method poses at the probed scale and says so in the
-    energies; a given scale is used as it is, and ``gesture3d`` keeps the box estimate."""
+@pytest.mark.parametrize("off", [1.07, 0.94])
+def test_refine_finds_the_scale_about_a_fitted_pose(knight, off):
+    """The pose a drawing was made from, fitted at a scale 7% too large or 6% too small:
+    its quick refits about that scale find the drawing's within 1.5% (the probe's bind-pose
+    fits get 5%); the forked split gives the very energies of one process."""
+    from conftest import posed_from_bind
+    from gesture3d_addon.core.fitting.mesh import render_contour_drawing
+    _, session = knight
+    sk, g = session.skeleton, session.graph
+    scale = 0.005
+    pose = posed_from_bind(sk, {"upperarm.l": (0.0, 1.3, 0.0), "upperarm.r": (0.0, -1.3, 0.0),
+                                "upperleg.l": (0.4, 0.0, 0.0)})
+    drawing = render_contour_drawing(sk, pose, np.zeros(3), scale)
+    refined, energies = refine_scale(sk, g, drawing, off * scale, pose, np.zeros(3), workers=1)
+    assert abs(refined / scale - 1) < 0.015, (refined / scale, energies)
+    assert energies.shape == (len(REFINE_FACTORS),) and np.all(np.isfinite(energies))
+    again, energies_2 = refine_scale(sk, g, drawing, off * scale, pose, np.zeros(3), workers=2)
+    assert again == refined and np.array_equal(energies, energies_2)
+
+
+def _scaled_result(scale, fit_energy):
+    from gesture3d_addon.core.pipeline import PoseResult
+    deltas = np.tile(np.eye(3), (2, 1, 1))
+    return PoseResult("gesture3d_fit", scale, np.array([0.1, -0.2]), deltas, np.array([1.1, 0.0, 0.8]),
+                      np.zeros((2, 2)), energy={"fit": fit_energy}, timings={"total": 1.0})
+
+
+@pytest.mark.parametrize("refined, energies, kept", [
+    (0.00522, {0.0052: 0.08}, 0.0052),                  # moved 0.4%: not solved again
+    (0.0054, {0.0052: 0.08, 0.0054: 0.05}, 0.0054),     # moved 3.8%: solved again there
+    (0.0054, {0.0052: 0.05, 0.0054: 0.08}, 0.0054),     # ... even at a higher fit energy
+])
+def test_auto_scale_solves_again_where_the_refined_scale_moved(knight, monkeypatch, refined, energies,
+                                                               kept):
+    """``scale='auto'`` with the default method: the drawing is solved at the probed scale,
+    the scale refined about that pose (from its root at offset 0), and solved again at the
+    refined one where it moved by more than AUTO_SCALE_REFINE_MIN, which is then the result;
+    its energies and timings say how the scale was found."""
     from conftest import bind_drawing_cut
     from gesture3d_addon.core import pipeline
     from gesture3d_addon.core.fitting import scale as scale_module
@@ -53,16 +88,43 @@ def test_auto_scale_with_the_default_method_is_the_probed_one(knight, monkeypatc
     sk = session.skeleton
     _, short = bind_drawing_cut(sk, 0.005, 0.7)
     box = estimate_scale(short, session.graph, sk)
-    calls = []
+    solved, refine_calls = [], []
+    monkeypatch.setattr(scale_module, "probe_scale",
+                        lambda skeleton, graph, drawing, s_box: (0.0052, np.ones(len(PROBE_FACTORS))))
 
-    def probe(skeleton, graph, drawing, s_box):
-        calls.append(s_box)
-        return 0.0052, np.ones(len(PROBE_FACTORS))
+    def refine(skeleton, graph, drawing, scale, deltas, root_translation):
+        refine_calls.append((scale, root_translation))
+        return refined, np.ones(len(REFINE_FACTORS))
+    monkeypatch.setattr(scale_module, "refine_scale", refine)
+    solve = pipeline.solve_pose
+
+    def solve_at(skeleton, drawing, scale, method, *args):
+        solved.append((scale, method))
+        return _scaled_result(scale, energies[scale])
+    monkeypatch.setattr(pipeline, "solve_pose", solve_at)
+    result = solve(sk, short, "auto", graph=session.graph)
+    assert solved == [(s, "gesture3d_fit") for s in energies]
+    (s_refined_at, root_t), = refine_calls
+    assert s_refined_at == 0.0052 and np.allclose(root_t, [1.0, 0.0, 1.0])   # offset taken off
+    assert result.scale == kept
+    assert result.energy["scale_box"] == box and result.energy["scale_probe_factor"] == 0.0052 / box
+    assert result.energy["scale_refined_factor"] == refined / box
+    assert {"scale_probe", "scale_refine"} <= set(result.timings) and result.timings["total"] != 1.0
+
+
+def test_auto_scale_is_found_only_for_the_default_method(knight, monkeypatch):
+    """A given scale is used as it is, and ``gesture3d`` keeps the box estimate: no probe."""
+    from conftest import bind_drawing_cut
+    from gesture3d_addon.core import pipeline
+    from gesture3d_addon.core.fitting import scale as scale_module
+    _, session = knight
+    sk = session.skeleton
+    _, short = bind_drawing_cut(sk, 0.005, 0.7)
+    box = estimate_scale(short, session.graph, sk)
+
+    def probe(*args):
+        raise AssertionError("probed")
     monkeypatch.setattr(scale_module, "probe_scale", probe)
-    fitted = pipeline.solve_pose(sk, short, "auto", graph=session.graph)
-    assert calls == [box] and fitted.scale == 0.0052
-    assert fitted.energy["scale_box"] == box and fitted.energy["scale_probe_factor"] == 0.0052 / box
-    assert "scale_probe" in fitted.timings
     given = pipeline.solve_pose(sk, short, 0.005, method="gesture3d", graph=session.graph)
     paper = pipeline.solve_pose(sk, short, "auto", method="gesture3d", graph=session.graph)
-    assert calls == [box] and given.scale == 0.005 and paper.scale == box
+    assert given.scale == 0.005 and paper.scale == box

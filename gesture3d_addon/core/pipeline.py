@@ -79,6 +79,11 @@ FIT_ALTERNATIVES = 0
 #: 0.56-1.24 of the true scale and the fit passes 9 (PCK@0.05 68.2%), with the probe 11
 #: (88.6%; held out 10 -> 11 of 18, fresh 13 -> 14 of 21); at the true scale 22. README
 AUTO_SCALE_PROBE = True
+#: ... and the pose fitted at the probed scale tries it again about its own
+#: (``fitting.scale.refine_scale``); a scale moved by more than ``AUTO_SCALE_REFINE_MIN``
+#: (relative) is solved again there. README "Drawings without a scale"
+AUTO_SCALE_REFINE = True
+AUTO_SCALE_REFINE_MIN = 0.01
 #: A given scale may differ from the drawing/character size ratio by at most this factor.
 MAX_SCALE_MISMATCH = 5.0
 
@@ -224,16 +229,11 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
     graph = graph if graph is not None else build_joint_graph(skeleton)
     s = check_scale(scale)
     s_auto = estimate_scale(drawing, graph, skeleton)
-    probed = None
     if s is None:
         s = s_auto
         if method == "gesture3d_fit" and AUTO_SCALE_PROBE and len(skeleton.triangles):
-            # the box estimate is a few percent off for most poses and far off for some
-            # views, and the fit is lost beyond a few percent: quick fits try the scale
-            from .fitting.scale import probe_scale
-            t_probe = time.perf_counter()
-            s, _ = probe_scale(skeleton, graph, drawing, s_auto)
-            probed = (s / s_auto, time.perf_counter() - t_probe)
+            return _solve_at_found_scale(skeleton, drawing, s_auto, graph, anchor, limits,
+                                         n_alternatives, t0)
     elif not (1 / MAX_SCALE_MISMATCH <= s / s_auto <= MAX_SCALE_MISMATCH):
         # at scale s the character spans c_size / s drawing units, the drawing d_size = c_size / s_auto
         factor, larger = max(s / s_auto, s_auto / s), s < s_auto
@@ -298,10 +298,6 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         energy.update({f"depth_{k}": float(v) for k, v in depth.energy.items()
                        if isinstance(v, (int, float, np.floating))})
         timings = {"total": t3 - t0, "prepare": t1 - t0, "match_2d": t2 - t1, "depth_3d": t3 - t2}
-        if probed is not None:
-            energy["scale_box"] = float(s_auto)
-            energy["scale_probe_factor"] = float(probed[0])
-            timings["scale_probe"] = probed[1]     # (part of prepare)
         deltas, root_t, joints_2d = depth.deltas, depth.root_translation, match.joints_2d
         undrawn_bones = []
         if fit and not len(skeleton.triangles):
@@ -331,3 +327,36 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
             result.alternatives.append(finish(d.deltas, d.root_translation, alt_2d, dict(energy),
                                               dict(timings), d.status, match))
         return result
+
+
+def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alternatives, t0):
+    """:func:`solve_pose` with the default method at ``scale='auto'``: quick fits try the
+    box estimate ``s_box`` (``fitting.scale.probe_scale``: it is a few percent off for most
+    poses and far off for some views, and the fit is lost beyond a few percent); the pose
+    fitted there tries the scale again about its own (``refine_scale``), and where that
+    moves it by more than ``AUTO_SCALE_REFINE_MIN`` the drawing is solved once more at the
+    refined scale, and that solve is the result. (Keeping the lower fit energy of the two
+    instead passed 15 of the benchmark's 31 clean drawings against 16: a fit at a wrong
+    scale can reach a lower energy by foreshortening its limbs.)"""
+    from .fitting.scale import probe_scale, refine_scale
+    t_probe = time.perf_counter()
+    s_probe, _ = probe_scale(skeleton, graph, drawing, s_box)
+    t_probed = time.perf_counter()
+    best = solve_pose(skeleton, drawing, s_probe, "gesture3d_fit", graph, anchor, limits, n_alternatives)
+    s_refined = s_probe
+    t_refine = t_refined = time.perf_counter()
+    if AUTO_SCALE_REFINE and "fit" in best.energy:
+        root_t = np.asarray(best.root_translation, float) - np.array([best.offset[0], 0.0, best.offset[1]])
+        s_refined, _ = refine_scale(skeleton, graph, drawing, s_probe, best.deltas, root_t)
+        t_refined = time.perf_counter()
+        if abs(np.log(s_refined / s_probe)) > AUTO_SCALE_REFINE_MIN:
+            best = solve_pose(skeleton, drawing, s_refined, "gesture3d_fit", graph, anchor, limits,
+                              n_alternatives)
+    for r in [best, *best.alternatives]:
+        r.energy["scale_box"] = float(s_box)
+        r.energy["scale_probe_factor"] = float(s_probe / s_box)
+        r.energy["scale_refined_factor"] = float(s_refined / s_box)
+        r.timings["scale_probe"] = t_probed - t_probe
+        r.timings["scale_refine"] = t_refined - t_refine
+        r.timings["total"] = time.perf_counter() - t0
+    return best
