@@ -11,6 +11,11 @@ of a ladder of factors of the box estimate, and the factor whose fit ends lowest
 a parabola through it and its neighbours, wins (the energy is in units of the drawing's
 diagonal, the same at every scale). On those 31 drawings it gives 0.82–1.01 of the truth
 for the Fox and 0.90–1.07 for the humanoids (scripts/benchmark.py --scale-auto).
+
+Then the pipeline fits the drawing at the probed scale and tries the scale again about
+the pose it reached (:func:`refine_scale`: the same quick fit, from that pose, at factors
+±15% of the probed scale): a median 0.8% from the truth where the probe is 2.2% (p90 4.8%
+against 11%), and the drawing is solved again at it (``pipeline._solve_at_found_scale``).
 """
 from __future__ import annotations
 
