@@ -183,8 +183,9 @@ def run(argv) -> int:
         staged.discard()
     for p, d, f, r in zip(paths, dicts, frames, results):
         label = " (bind baseline)" if d["energy"].get("method") == "bind" else ""
+        found = " found (auto)" if scale is None else ""   # to give as --scale to the next drawings
         print(f"posed {d['armature']} from {os.path.basename(p)} at frame {f}{label}: "
-              f"{len(d['posing_bones'])} bones, solve {d['timings_s']['total']:.2f} s"
+              f"{len(d['posing_bones'])} bones, scale {r.scale:.4g}{found}, solve {d['timings_s']['total']:.2f} s"
               f"{r.undrawn_note()}")
     for w in warnings:
         print(w, file=sys.stderr)

@@ -66,6 +66,7 @@ def test_pose_writes_result_following_conventions(tmp_path):
     for f in (out_json, out_blend, out_png):  # readable like any new file, not private temporaries
         assert f.stat().st_mode & 0o044 == 0o044
     assert "bind baseline" in stdout or "gesture3d" in data["energy"].get("method", "")
+    assert f"scale {data['scale']:.4g} found (auto)" in stdout, stdout   # to reuse as --scale
 
 
 def test_batch_keys_each_drawing_at_its_frame(tmp_path):
@@ -284,9 +285,9 @@ def test_frame_outside_blenders_range_exits_2(command, extra, needle, tmp_path):
 
 def test_pose_at_blenders_last_frame_keys_that_frame(tmp_path):
     code, stdout, stderr = run_cli("pose", "--character", KNIGHT, "--drawing", FIGURE_SVG, "--method", "bind",
-                                   "--frame", "1048574")
+                                   "--frame", "1048574", "--scale", "0.005")
     assert code == 0, stderr
-    assert "at frame 1048574" in stdout
+    assert "at frame 1048574" in stdout and "scale 0.005," in stdout   # given: not "found"
 
 
 @pytest.mark.parametrize("option", [["--json", "x.json"], ["--frame", "5"]])
