@@ -483,6 +483,8 @@ def test_reports_name_the_limbs_left_out_of_the_drawing(knight):
     res = PoseResult("gesture3d_fit", 0.01, np.zeros(2), np.zeros((1, 3, 3)), np.zeros(3), np.zeros((1, 2)))
     data = {"posing_bones": ["hips"]}
     assert "bind bend" not in describe(res, data, "Rig", 1, 0.5)
+    assert "scale" not in describe(res, data, "Rig", 1, 0.5)
+    assert "(gesture3d_fit), scale 0.01 found by Auto Scale in 0.50 s" in describe(res, data, "Rig", 1, 0.5, scale_found=True)
     res.undrawn_bones = ["upperleg.l", "upperleg.r"]
     line = describe(res, data, "Rig", 1, 0.5)
     assert line.endswith("; no strokes of their own: upperleg.l, upperleg.r, left at the bind bend"), line

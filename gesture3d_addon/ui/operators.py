@@ -107,10 +107,13 @@ def target_frame(context, settings):
     return context.scene.frame_current if settings.use_current_frame else settings.frame
 
 
-def describe(result, data, armature_name, frame, seconds) -> str:
-    """The one INFO line of a pose: bones posed, method, coverage, time, solutions, and the
-    limbs that explain no strokes (left at their bind bend)."""
+def describe(result, data, armature_name, frame, seconds, scale_found=False) -> str:
+    """The one INFO line of a pose: bones posed, method, the scale when Auto Scale found it
+    (``scale_found``: to type in for drawings made at that size), coverage, time, solutions,
+    and the limbs that explain no strokes (left at their bind bend)."""
     label = " with the bind baseline" if result.is_baseline else f" ({result.method})"
+    if scale_found:
+        label += f", scale {result.scale:.4g} found by Auto Scale"
     cov = getattr(result, "coverage", float("nan"))
     cov_txt = f", drawing coverage {cov:.0%}" if cov == cov else ""
     n_alt = len(getattr(result, "alternatives", None) or [])
@@ -154,7 +157,8 @@ class GESTURE3D_OT_pose_from_drawing(bpy.types.Operator):
             wm.progress_end()
         state.remember(arm.name, frame, result, session, drawing, view)
         overlay.refresh(context)
-        self.report({"INFO"}, describe(result, data, arm.name, frame, time.perf_counter() - t0))
+        self.report({"INFO"}, describe(result, data, arm.name, frame, time.perf_counter() - t0,
+                                       scale_found=scale == "auto"))
         warning = session.constraint_warning()
         if warning:
             self.report({"WARNING"}, warning)
