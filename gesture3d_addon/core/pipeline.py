@@ -335,9 +335,11 @@ def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alt
     poses and far off for some views, and the fit is lost beyond a few percent); the pose
     fitted there tries the scale again about its own (``refine_scale``), and where that
     moves it by more than ``AUTO_SCALE_REFINE_MIN`` the drawing is solved once more at the
-    refined scale, and that solve is the result. (Keeping the lower fit energy of the two
-    instead passed 15 of the benchmark's 31 clean drawings against 16: a fit at a wrong
-    scale can reach a lower energy by foreshortening its limbs.)"""
+    refined scale, and that solve is the result: 15 of the benchmark's 31 clean drawings
+    pass (the probe alone 11). Keeping the lower fit energy of the two solves passed 15 too,
+    with other drawings lost (a fit at a wrong scale can reach a lower energy by
+    foreshortening its limbs; docs/FIT_NOTES.md). ``timings['total']`` covers the probe, the
+    refine and both solves; the other stages' times are the returned solve's."""
     from .fitting.scale import probe_scale, refine_scale
     t_probe = time.perf_counter()
     s_probe, _ = probe_scale(skeleton, graph, drawing, s_box)
