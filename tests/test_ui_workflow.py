@@ -484,7 +484,7 @@ def test_reports_name_the_limbs_left_out_of_the_drawing(knight):
     data = {"posing_bones": ["hips"]}
     assert "bind bend" not in describe(res, data, "Rig", 1, 0.5)
     assert "scale" not in describe(res, data, "Rig", 1, 0.5)
-    assert "(gesture3d_fit), scale 0.01 found by Auto Scale in 0.50 s" in describe(res, data, "Rig", 1, 0.5, scale_found=True)
+    assert "(gesture3d_fit), scale 0.01 found by Auto Scale (now in Scale: untick Auto Scale to keep it) in 0.50 s" in describe(res, data, "Rig", 1, 0.5, scale_found=True)
     res.undrawn_bones = ["upperleg.l", "upperleg.r"]
     line = describe(res, data, "Rig", 1, 0.5)
     assert line.endswith("; no strokes of their own: upperleg.l, upperleg.r, left at the bind bend"), line
@@ -716,3 +716,23 @@ def test_grease_pencil_is_seen_through_the_camera_of_its_own_frame(knight):
     again = state.SOLUTIONS[(knight.name, 5)]
     assert np.allclose(again.view_from_world, turned, atol=1e-9)
     assert np.allclose(again.current.root_translation, from_storyboard, atol=1e-9)
+
+
+def test_auto_scale_puts_the_scale_it_found_in_scale(knight, tmp_path):
+    """An SVG posed with Auto Scale: the INFO line gives the scale found and the panel's
+    Scale holds it, so unticking Auto Scale keeps it for drawings made at that size; a
+    given scale is left as it is."""
+    _write_svgs(tmp_path, ["a.svg"])
+    s = bpy.context.scene.gesture3d
+    s.source, s.svg_path, s.auto_scale, s.scale = "SVG", str(tmp_path / "a.svg"), True, 0.5
+    op = FakeOperator(reports=[])
+    assert GESTURE3D_OT_pose_from_drawing.execute(op, bpy.context) == {"FINISHED"}
+    found = state.lookup(bpy.context).current.scale
+    assert found != 0.5 and s.scale == pytest.approx(found, rel=1e-6)
+    (level, msg), = op.reports
+    assert level == {"INFO"} and f"scale {found:.4g} found by Auto Scale" in msg, msg
+    s.auto_scale, s.scale = False, 0.02
+    op = FakeOperator(reports=[])
+    assert GESTURE3D_OT_pose_from_drawing.execute(op, bpy.context) == {"FINISHED"}
+    assert s.scale == pytest.approx(0.02) and state.lookup(bpy.context).current.scale == pytest.approx(0.02)
+    assert "found by Auto Scale" not in op.reports[0][1]

@@ -113,7 +113,7 @@ def describe(result, data, armature_name, frame, seconds, scale_found=False) -> 
     and the limbs that explain no strokes (left at their bind bend)."""
     label = " with the bind baseline" if result.is_baseline else f" ({result.method})"
     if scale_found:
-        label += f", scale {result.scale:.4g} found by Auto Scale"
+        label += f", scale {result.scale:.4g} found by Auto Scale (now in Scale: untick Auto Scale to keep it)"
     cov = getattr(result, "coverage", float("nan"))
     cov_txt = f", drawing coverage {cov:.0%}" if cov == cov else ""
     n_alt = len(getattr(result, "alternatives", None) or [])
@@ -156,6 +156,8 @@ class GESTURE3D_OT_pose_from_drawing(bpy.types.Operator):
         finally:
             wm.progress_end()
         state.remember(arm.name, frame, result, session, drawing, view)
+        if scale == "auto":
+            settings.scale = result.scale   # shown under Auto Scale: untick it to keep this one
         overlay.refresh(context)
         self.report({"INFO"}, describe(result, data, arm.name, frame, time.perf_counter() - t0,
                                        scale_found=scale == "auto"))

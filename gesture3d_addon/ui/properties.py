@@ -49,7 +49,9 @@ class Gesture3DSettings(bpy.types.PropertyGroup):
     svg_path: StringProperty(name="SVG File", subtype="FILE_PATH", default="", options=_PATH_OPTIONS,
                              description="The SVG drawing to pose from")
     auto_scale: BoolProperty(name="Auto Scale", default=True,
-                             description="Estimate the drawing scale (SVG only; Grease Pencil strokes are in scene units)")
+                             description="Estimate the drawing scale (SVG only; Grease Pencil strokes are in scene units). "
+                                         "With the default method it is tried by quick fits of the mesh, about twice "
+                                         "the solve time; the scale found is put in Scale, to keep by unticking this")
     scale: FloatProperty(name="Scale", default=0.01, min=1e-6, soft_max=10.0, precision=5,
                          description="World units per SVG unit")
     method: EnumProperty(name="Method", items=_method_items,
