@@ -16,6 +16,7 @@ import time
 import traceback
 
 import bpy
+import numpy as np
 
 from ..core.errors import Gesture3DInputError
 from . import state
@@ -24,7 +25,6 @@ from .operators import require_armature, require_grease_pencil, settings_drawing
 
 def _view_key(view) -> bytes:
     """The exact bytes of a view rotation (None: the Front view), a dictionary key."""
-    import numpy as np
     return np.eye(3).tobytes() if view is None else np.asarray(view, float).tobytes()
 
 
@@ -35,8 +35,7 @@ class StoryboardJob:
     message)`` of drawings that could not be posed (reported, the others still posed);
     ``stopped`` : ``(frame, message)`` when the run could not go on (the armature deleted,
     renamed or put in Edit Mode meanwhile, the Grease Pencil object deleted, an internal
-    error), else None: the keys already
-    made are kept.
+    error), else None: the keys already made are kept.
     """
 
     def __init__(self, context, settings):
