@@ -43,24 +43,42 @@ def test_probe_finds_the_scale_a_drawing_was_made_at(knight, off):
     assert again == probed and np.array_equal(energies, energies_2)
 
 
-@pytest.mark.parametrize("off", [1.07, 0.94])
-def test_refine_finds_the_scale_about_a_fitted_pose(knight, off):
-    """The pose a drawing was made from, fitted at a scale 7% too large or 6% too small:
-    its quick refits about that scale find the drawing's within 1.5% (the probe's bind-pose
-    fits get 5%); the forked split gives the very energies of one process."""
+@pytest.mark.parametrize("off, moved", [(1.07, False), (1.07, True), (0.94, True)])
+def test_refine_finds_the_scale_about_a_fitted_pose(knight, off, moved):
+    """The pose a drawing was made from, fitted at a scale 7% too large or 6% too small
+    with its root drawn where the drawing's is: its quick refits about that scale find the
+    drawing's within 1.5% (the probe's bind-pose fits get 5%), also for a rig that stands
+    away from the world origin (its root's rest head off the drawing's origin: the refits
+    keep the root where it is drawn); the forked split gives the very energies of one
+    process."""
+    import bpy
     from conftest import posed_from_bind
+    from gesture3d_addon.blender.session import CharacterSession
     from gesture3d_addon.core.fitting.mesh import render_contour_drawing
-    _, session = knight
+    from gesture3d_addon.core.fitting.scale import root_kept_translation
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    arm, session = knight
+    if moved:
+        arm.location = (2.0, 0.0, 0.5)
+        bpy.context.view_layer.update()
+        session = CharacterSession(arm)
     sk, g = session.skeleton, session.graph
+    root = int(np.flatnonzero(sk.parents < 0)[0])
+    assert np.allclose(sk.rest_heads[root][[0, 2]], [2.0, 0.5] if moved else [0.0, 0.0], atol=1e-6)
     scale = 0.005
     pose = posed_from_bind(sk, {"upperarm.l": (0.0, 1.3, 0.0), "upperarm.r": (0.0, -1.3, 0.0),
                                 "upperleg.l": (0.4, 0.0, 0.0)})
     drawing = render_contour_drawing(sk, pose, np.zeros(3), scale)
-    refined, energies = refine_scale(sk, g, drawing, off * scale, pose, np.zeros(3), workers=1)
+    # at off x the scale, the root drawn where the drawing has it
+    t_off = root_kept_translation(sk, np.zeros(3), off)
+    drawn = forward_kinematics(sk, pose, t_off)[0][root][[0, 2]] / (off * scale)
+    assert np.allclose(drawn, forward_kinematics(sk, pose)[0][root][[0, 2]] / scale, atol=1e-9)
+    refined, energies = refine_scale(sk, g, drawing, off * scale, pose, t_off, workers=1)
     assert abs(refined / scale - 1) < 0.015, (refined / scale, energies)
     assert energies.shape == (len(REFINE_FACTORS),) and np.all(np.isfinite(energies))
-    again, energies_2 = refine_scale(sk, g, drawing, off * scale, pose, np.zeros(3), workers=2)
-    assert again == refined and np.array_equal(energies, energies_2)
+    if not moved:
+        again, energies_2 = refine_scale(sk, g, drawing, off * scale, pose, t_off, workers=2)
+        assert again == refined and np.array_equal(energies, energies_2)
 
 
 def _scaled_result(scale, fit_energy):

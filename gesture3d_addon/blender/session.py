@@ -112,7 +112,7 @@ class CharacterSession:
 def scene_at_frame(scene, frame):
     """Evaluate ``scene`` at ``frame`` (None: as it is) inside the block, and go back to the
     current frame after it."""
-    current = scene.frame_current
+    current, subframe = scene.frame_current, scene.frame_subframe
     go = frame is not None and int(frame) != current
     if go:
         scene.frame_set(int(frame))
@@ -120,7 +120,7 @@ def scene_at_frame(scene, frame):
         yield scene
     finally:
         if go:
-            scene.frame_set(current)
+            scene.frame_set(current, subframe=subframe)
 
 
 def _placement(armature) -> np.ndarray:

@@ -339,7 +339,10 @@ def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alt
     pass (the probe alone 11). Keeping the lower fit energy of the two solves passed 15 too,
     with other drawings lost (a fit at a wrong scale can reach a lower energy by
     foreshortening its limbs; docs/FIT_NOTES.md). ``timings['total']`` covers the probe, the
-    refine and both solves; the other stages' times are the returned solve's."""
+    refine and both solves; the other stages' times are the returned solve's.
+    ``energy['scale_refined_factor']`` is the refine's proposal, used only where it moved
+    the scale by more than ``AUTO_SCALE_REFINE_MIN`` (the scale used is ``result.scale``).
+    The refits start from the returned pose (the rig's limits applied) and its root."""
     from .fitting.scale import probe_scale, refine_scale
     t_probe = time.perf_counter()
     s_probe, _ = probe_scale(skeleton, graph, drawing, s_box)

@@ -103,12 +103,22 @@ def probe_scale(skeleton, graph, drawing, scale: float, factors=PROBE_FACTORS,
                    lambda s: probe_energy(skeleton, graph, drawing, s, yaws_deg, iterations), workers)
 
 
+def root_kept_translation(skeleton, root_translation, factor: float) -> np.ndarray:
+    """``(3,)``: the root translation that draws the root's head where ``root_translation``
+    did at offset 0 once the scale is ``factor`` times larger (its x and z, the drawing's
+    axes, times ``factor``; its depth as it is)."""
+    root = int(np.flatnonzero(np.asarray(skeleton.parents) < 0)[0])
+    head = np.asarray(skeleton.rest_heads[root], float) + np.asarray(root_translation, float)
+    return head * np.array([factor, 1.0, factor]) - np.asarray(skeleton.rest_heads[root], float)
+
+
 def refit_energy(skeleton, graph, drawing, scale: float, factor: float, deltas, root_translation,
                  iterations: int = PROBE_ITERATIONS) -> float:
     """The final energy of a quick fit at ``scale × factor`` from a pose fitted at ``scale``
     (``deltas (B, 3, 3)``, ``root_translation (3,)`` at offset 0), shrunk or grown about its
-    root so that the root stays where it is drawn."""
-    t = np.asarray(root_translation, float) * np.array([factor, 1.0, factor])
+    root so that the root stays where it is drawn: the root's head ``rest_head + t`` (view
+    frame, where the rig stands) goes to ``factor ×`` it across the view."""
+    t = root_kept_translation(skeleton, root_translation, factor)
     fit = fit_pose_to_drawing(skeleton, graph, drawing, scale * factor, [(deltas, t)],
                               options=probe_options(iterations), workers=1)
     return float(fit.energy)
