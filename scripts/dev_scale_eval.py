@@ -10,11 +10,12 @@ on N cores, each fit on one core), a case ~20-30 s.
     .venv/bin/python scripts/dev_scale_eval.py [--set benchmark|holdout|fresh] [--filter knight]
         [--part 0 --parts 2]
 
-Measured 2026-12-21, session 26 (the benchmark's 31 clean cases, two parts side by side):
+Measured 2026-12-21, session 26 (the benchmark's 31 clean cases, two parts side by side;
+the refined row with root_kept_translation, CesiumMan's six re-run with it):
 
     box      median 3.0%  p90 48.0%  max 58.2%  within 2% 10  within 1% 4
     probe    median 2.2%  p90 11.0%  max 19.7%  within 2% 14  within 1% 6
-    refined  median 0.8%  p90 4.8%   max 19.1%  within 2% 21  within 1% 17
+    refined  median 0.7%  p90 5.9%   max 19.1%  within 2% 22  within 1% 17
 """
 from __future__ import annotations
 

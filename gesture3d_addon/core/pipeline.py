@@ -335,8 +335,8 @@ def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alt
     poses and far off for some views, and the fit is lost beyond a few percent); the pose
     fitted there tries the scale again about its own (``refine_scale``), and where that
     moves it by more than ``AUTO_SCALE_REFINE_MIN`` the drawing is solved once more at the
-    refined scale, and that solve is the result: 15 of the benchmark's 31 clean drawings
-    pass (the probe alone 11). Keeping the lower fit energy of the two solves passed 15 too,
+    refined scale, and that solve is the result: 14 of the benchmark's 31 clean drawings
+    pass (the probe alone 11). Keeping the lower fit energy of the two solves passed as many,
     with other drawings lost (a fit at a wrong scale can reach a lower energy by
     foreshortening its limbs; docs/FIT_NOTES.md). ``timings['total']`` covers the probe, the
     refine and both solves; the other stages' times are the returned solve's.

@@ -14,7 +14,7 @@ for the Fox and 0.90–1.07 for the humanoids (scripts/benchmark.py --scale-auto
 
 Then the pipeline fits the drawing at the probed scale and tries the scale again about
 the pose it reached (:func:`refine_scale`: the same quick fit, from that pose, at factors
-±15% of the probed scale): a median 0.8% from the truth where the probe is 2.2% (p90 4.8%
+±15% of the probed scale): a median 0.7% from the truth where the probe is 2.2% (p90 5.9%
 against 11%), and the drawing is solved again at it (``pipeline._solve_at_found_scale``).
 """
 from __future__ import annotations
@@ -130,7 +130,7 @@ def refine_scale(skeleton, graph, drawing, scale: float, deltas, root_translatio
     fitted there (``deltas (B, 3, 3)``, ``root_translation (3,)``, offset 0), refitted
     quickly (:func:`refit_energy`), ends lowest. Closer than :func:`probe_scale`, whose quick
     fits start from the bind pose: on the benchmark's 31 clean drawings the probe's scale is
-    a median 2.2% from the truth (p90 11%, 14 within 2%), this one's 0.8% (p90 4.8%, 21
+    a median 2.2% from the truth (p90 11%, 14 within 2%), this one's 0.7% (p90 5.9%, 22
     within 2%)."""
     return _ladder(skeleton, scale, factors,
                    lambda s: refit_energy(skeleton, graph, drawing, scale, s / scale, deltas,
