@@ -679,12 +679,9 @@ def _turning_camera(turn_deg=30.0, frames=(1, 5)):
 
 def _view_at(cam, frame):
     from gesture3d_addon.blender.grease_pencil import view_from_world
-    scene = bpy.context.scene
-    current = scene.frame_current
-    scene.frame_set(frame)
-    view = view_from_world(cam)
-    scene.frame_set(current)
-    return view
+    from gesture3d_addon.blender.session import scene_at_frame
+    with scene_at_frame(bpy.context.scene, frame):
+        return view_from_world(cam)
 
 
 def test_grease_pencil_is_seen_through_the_camera_of_its_own_frame(knight):
