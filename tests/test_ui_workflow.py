@@ -733,3 +733,76 @@ def test_auto_scale_puts_the_scale_it_found_in_scale(knight, tmp_path):
     assert GESTURE3D_OT_pose_from_drawing.execute(op, bpy.context) == {"FINISHED"}
     assert s.scale == pytest.approx(0.02) and state.lookup(bpy.context).current.scale == pytest.approx(0.02)
     assert "found by Auto Scale" not in op.reports[0][1]
+
+
+@pytest.fixture
+def frame_changes(knight):
+    """The frames the scene is evaluated at from here on, one per ``frame_set``, in order."""
+    seen = []
+
+    def changed(scene, *_):
+        seen.append(scene.frame_current)
+
+    bpy.app.handlers.frame_change_post.append(changed)
+    yield seen
+    bpy.app.handlers.frame_change_post.remove(changed)
+
+
+def test_posing_another_frame_goes_there_once(knight, frame_changes):
+    """Pose from Drawing onto a frame other than the current one evaluates the scene once, at
+    that frame (the drawing read, the rig seen and the pose keyed there) and stays there; a
+    drawing that cannot be posed takes the scene back to where it was and changes nothing."""
+    make_gp(knight, frames=(1, 5, 9), empty_frames=(9,))
+    scene, s = bpy.context.scene, bpy.context.scene.gesture3d
+    scene.frame_set(1)
+    frame_changes.clear()
+    s.use_current_frame, s.frame = False, 5
+    assert bpy.ops.gesture3d.pose_from_drawing() == {"FINISHED"}
+    assert frame_changes == [5] and scene.frame_current == 5
+    assert key_frames(knight, "hips") == {5}
+    posed = state.SOLUTIONS[(knight.name, 5)].current
+    # the same drawing posed with the scene already there: the same pose, no frame change
+    frame_changes.clear()
+    assert bpy.ops.gesture3d.pose_from_drawing() == {"FINISHED"}
+    assert frame_changes == []
+    assert np.allclose(state.SOLUTIONS[(knight.name, 5)].current.root_translation, posed.root_translation)
+    # frame 9's drawing is empty: the error, and the scene back at frame 5 as it was
+    before = snapshot(knight)
+    s.frame = 9
+    with pytest.raises(RuntimeError, match="empty|no strokes|nothing"):
+        bpy.ops.gesture3d.pose_from_drawing()
+    assert frame_changes == [9, 5]
+    assert snapshot(knight) == before
+
+
+def test_storyboard_goes_to_each_drawing_frame_once(knight, frame_changes):
+    """Pose All Frames evaluates the scene once per drawing, at the drawing's frame (none for
+    the one on the current frame)."""
+    make_gp(knight, frames=(1, 5, 9))
+    bpy.context.scene.frame_set(1)
+    frame_changes.clear()
+    assert bpy.ops.gesture3d.pose_all_frames() == {"FINISHED"}
+    assert frame_changes == [5, 9]
+    assert key_frames(knight, "hips") == {1, 5, 9}
+
+
+def test_a_session_poses_in_its_own_scene(knight):
+    """A session made for a scene that is not the context's (a storyboard run while the
+    window shows another scene) evaluates and keys the rig in its own scene: the frame moves
+    there, the context's scene stays where it is."""
+    from gesture3d_addon.core.svg_reader import read_svg
+    shown = bpy.context.scene
+    own = bpy.data.scenes.new("Own")
+    own.collection.objects.link(knight)
+    for o in knight.children:
+        own.collection.objects.link(o)
+    shown.frame_set(3)
+    session = CharacterSession(knight, scene=own)
+    assert session.scene == own
+    drawing = read_svg(os.path.join(ROOT, "examples", "knight_throw.svg"))
+    data = session.pose(drawing, scale=0.0051, frame=7, method="bind")
+    assert own.frame_current == 7 and shown.frame_current == 3
+    assert key_frames(knight, "hips") == {7}
+    # the §3 joints are the rig as its own scene evaluates it, at the solved pose
+    world = np.array(knight.matrix_world) @ np.append(knight.pose.bones["hips"].head, 1.0)
+    assert np.allclose(data["joints"]["hips"]["head_3d"], world[:3], atol=1e-5)

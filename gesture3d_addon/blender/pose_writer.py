@@ -6,6 +6,7 @@ import numpy as np
 from mathutils import Quaternion, Vector
 
 from ..core.kinematics import forward_kinematics, local_pose
+from .frames import go_to_frame, view_layer_of
 
 #: A written pose further than this (fraction of a bone's length) from the solve is reported.
 POSE_GAP_TOLERANCE = 1e-3
@@ -49,11 +50,14 @@ def set_rotation(pose_bone, quat) -> list[str]:
     return ["rotation_euler"]
 
 
-def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: bool = True) -> int:
+def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: bool = True,
+               scene=None) -> int:
     """Write ``result`` (a PoseResult) onto ``armature``'s pose bones and key it.
 
-    frame : the frame that receives the keys (the scene moves to it first, so the pose is
-        written over that frame's evaluated animation); None keys nothing.
+    frame : the frame that receives the keys (the scene moves to it first when it stands
+        elsewhere, so the pose is written over that frame's evaluated animation); None keys
+        nothing.
+    scene : the scene the armature is posed in (None: the context's).
     Only :func:`bones_to_write` are touched; other bones' values and every other frame's
     keys stay as they were. A written bone's location (zero but for root bones) and scale
     (one) are set and keyed too when the frame's animation had moved or scaled it, so the
@@ -61,9 +65,8 @@ def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: b
     (``keyframe_insert`` creates the action, layer, strip and slot when missing).
     Returns the number of bones written.
     """
-    scene = bpy.context.scene
-    if frame is not None:
-        scene.frame_set(int(frame))
+    scene = bpy.context.scene if scene is None else scene
+    go_to_frame(scene, frame)
     quats, locs = local_pose(skeleton, result.deltas, result.root_translation)
     pose_bones = armature.pose.bones
     written = 0
@@ -82,14 +85,14 @@ def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: b
             for path in paths:
                 pb.keyframe_insert(data_path=path, frame=int(frame), group=pb.name)
         written += 1
-    bpy.context.view_layer.update()
+    view_layer_of(scene).update()
     return written
 
 
-def read_posed_bones(armature, skeleton):
+def read_posed_bones(armature, skeleton, scene=None):
     """Posed ``(heads, tails)``, each ``(B, 3)``, in the skeleton's view frame, as Blender
-    evaluates them (``view_layer.update()`` first)."""
-    bpy.context.view_layer.update()
+    evaluates them in ``scene`` (None: the context's; ``view_layer.update()`` first)."""
+    view_layer_of(bpy.context.scene if scene is None else scene).update()
     m = skeleton.view_from_armature
     heads = np.array([armature.pose.bones[n].head[:] for n in skeleton.bone_names])
     tails = np.array([armature.pose.bones[n].tail[:] for n in skeleton.bone_names])

@@ -30,6 +30,7 @@ from mathutils import Matrix, Vector
 from ..core.kinematics import forward_kinematics
 from ..core.rotations import orthonormalize
 from ..core.skeleton import Skeleton, is_body_bone_name
+from .frames import go_to_frame, view_layer_of
 
 ORG, DEF, MCH = "ORG-", "DEF-", "MCH-"
 #: Custom property of Rigify limb parents: 0.0 = IK, 1.0 = FK.
@@ -226,7 +227,7 @@ def _to_blender(m) -> Matrix:
 
 
 def write_pose_rigify(armature, skeleton, result, frame: int | None = None, keyframe: bool = True,
-                      passes: int = 2) -> int:
+                      passes: int = 2, scene=None) -> int:
     """Write ``result`` (solved over :func:`skeleton_from_rigify`) to the FK controls.
 
     The IK/FK switches go to FK first; then, parents first, each posing ORG bone's control is
@@ -234,12 +235,12 @@ def write_pose_rigify(armature, skeleton, result, frame: int | None = None, keyf
     hierarchy order (``passes`` sweeps); where one control moves two posed ORG bones rigidly
     (the lower spine), the deeper one wins; ``torso`` moves the root ORG bone's
     head to its solved place. Keys the controls' rotations, the torso's location and the
-    switches at ``frame`` (None keys nothing). Returns the number of controls written.
+    switches at ``frame`` (None keys nothing; the scene goes there first when it stands
+    elsewhere) in ``scene`` (None: the context's). Returns the number of controls written.
     """
-    scene = bpy.context.scene
-    view_layer = bpy.context.view_layer
-    if frame is not None:
-        scene.frame_set(int(frame))
+    scene = bpy.context.scene if scene is None else scene
+    view_layer = view_layer_of(scene)
+    go_to_frame(scene, frame)
     key_frame = int(frame) if (keyframe and frame is not None) else None
     set_fk(armature, key_frame)
     view_layer.update()

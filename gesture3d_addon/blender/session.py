@@ -2,8 +2,6 @@
 operators and the benchmark share."""
 from __future__ import annotations
 
-import contextlib
-
 import bpy
 import numpy as np
 
@@ -13,6 +11,7 @@ from ..core.result_json import result_dict
 from ..core.skeleton import build_joint_graph
 from ..core.svg_reader import read_svg
 from .character import find_armature, import_character, skeleton_from_armature, skinned_meshes
+from .frames import go_to_frame, scene_at_frame
 from .pose_writer import POSE_GAP_TOLERANCE, pose_gap, read_posed_bones, write_pose
 from .rig_limits import read_rig_limits
 from .rigify import is_rigify_rig, skeleton_from_rigify, write_pose_rigify
@@ -22,9 +21,10 @@ class CharacterSession:
     """An armature with its core Skeleton and posing skeleton, built once and reused
     for every drawing (a storyboard keys many frames from one session)."""
 
-    def __init__(self, armature, bones=None, view_from_world=None):
+    def __init__(self, armature, bones=None, view_from_world=None, scene=None):
         self.armature = armature
         self._bones, self._view = bones, view_from_world
+        self._scene = scene                # None: the context's scene at each use
         self._build()
         self.last_result = None
         self.last_pose_gap = None          # (fraction of a bone length, bone name) of the last apply
@@ -45,7 +45,7 @@ class CharacterSession:
         """Rebuild the skeleton when the rig stands elsewhere at ``frame`` (None: the current
         frame) than where it was built — object animation on the armature, its parent or its
         meshes: the drawing is seen in the world at that frame. The current frame is kept."""
-        with scene_at_frame(bpy.context.scene, frame):
+        with scene_at_frame(self.scene, frame):
             placement = _placement(self.armature)
             if placement.shape != self._placement.shape or not np.array_equal(placement, self._placement):
                 self._build()
@@ -69,18 +69,18 @@ class CharacterSession:
     def apply(self, result, frame: int | None = 1, keyframe: bool = True) -> dict:
         """Write ``result`` onto the armature (keyed at ``frame``) and return the
         CONVENTIONS §3 dictionary of the pose as Blender evaluates it."""
-        if frame is not None:
-            self.scene.frame_set(int(frame))   # the rig where the pose is keyed (write_pose keys there)
+        scene = self.scene
+        go_to_frame(scene, frame)   # the rig where the pose is keyed (the writer keys there)
         self._follow(None)
         writer = write_pose_rigify if self.rigify else write_pose
-        writer(self.armature, self.skeleton, result, frame=frame, keyframe=keyframe)
-        heads, tails = read_posed_bones(self.armature, self.skeleton)
+        writer(self.armature, self.skeleton, result, frame=frame, keyframe=keyframe, scene=scene)
+        heads, tails = read_posed_bones(self.armature, self.skeleton, scene)
         self.last_result = result
         # a Rigify rig is posed through its controls: its bones follow them, not our FK
         self.last_pose_gap = None if self.rigify else pose_gap(self.skeleton, result, heads, tails)
         data = result_dict(self.skeleton, self.graph, result, heads, tails)
         if self.all_bones is not self.skeleton:   # a Rigify rig: list every bone, not only the ORG ones
-            heads, tails = read_posed_bones(self.armature, self.all_bones)
+            heads, tails = read_posed_bones(self.armature, self.all_bones, scene)
             data["joints"] = result_dict(self.all_bones, self.graph, result, heads, tails)["joints"]
         return data
 
@@ -96,8 +96,10 @@ class CharacterSession:
 
     def pose(self, drawing: Drawing, scale="auto", frame: int | None = 1, method: str = DEFAULT_METHOD,
              anchor: str = "ground") -> dict:
-        """Solve and write: the pose of ``drawing`` keyed at ``frame``; returns the §3 dict."""
-        return self.apply(self.solve(drawing, scale, method, anchor, frame=frame), frame)
+        """Solve and write: the pose of ``drawing`` keyed at ``frame``; returns the §3 dict.
+        The scene goes to ``frame`` once, and back where it was when the solve fails."""
+        with scene_at_frame(self.scene, frame, keep=True):
+            return self.apply(self.solve(drawing, scale, method, anchor, frame=frame), frame)
 
     def pose_svg(self, svg_path: str, scale="auto", frame: int | None = 1, method: str = DEFAULT_METHOD) -> dict:
         """:meth:`pose` for an SVG file."""
@@ -105,22 +107,8 @@ class CharacterSession:
 
     @property
     def scene(self):
-        return bpy.context.scene
-
-
-@contextlib.contextmanager
-def scene_at_frame(scene, frame):
-    """Evaluate ``scene`` at ``frame`` (None: as it is) inside the block, and go back to the
-    current frame after it."""
-    current, subframe = scene.frame_current, scene.frame_subframe
-    go = frame is not None and int(frame) != current
-    if go:
-        scene.frame_set(int(frame))
-    try:
-        yield scene
-    finally:
-        if go:
-            scene.frame_set(current, subframe=subframe)
+        """The scene the rig is posed in: the one given, else the context's."""
+        return self._scene if self._scene is not None else bpy.context.scene
 
 
 def _placement(armature) -> np.ndarray:

@@ -133,23 +133,27 @@ class GESTURE3D_OT_pose_from_drawing(bpy.types.Operator):
         return getattr(context.scene, "gesture3d", None) is not None
 
     def execute(self, context):
-        from ..blender.session import CharacterSession
+        from ..blender.session import CharacterSession, scene_at_frame
         from . import overlay
-        settings = context.scene.gesture3d
+        scene = context.scene
+        settings = scene.gesture3d
         wm = context.window_manager
         t0 = time.perf_counter()
         wm.progress_begin(0, 4)
         try:
             arm = require_armature(settings)
             frame = target_frame(context, settings)
-            drawing, scale, anchor, view = settings_drawing(context.scene, settings, frame)
-            wm.progress_update(1)
-            session = CharacterSession(arm, view_from_world=view)
-            wm.progress_update(2)
-            result = solve(session, settings, drawing, scale, anchor, frame)
-            wm.progress_update(3)
-            data = session.apply(result, frame=frame)
-            wm.progress_update(4)
+            # the scene goes to the target frame once (the drawing is read, the rig seen and
+            # the pose keyed there), and back where it was when the pose fails
+            with scene_at_frame(scene, frame, keep=True):
+                drawing, scale, anchor, view = settings_drawing(scene, settings, frame)
+                wm.progress_update(1)
+                session = CharacterSession(arm, view_from_world=view, scene=scene)
+                wm.progress_update(2)
+                result = solve(session, settings, drawing, scale, anchor, frame)
+                wm.progress_update(3)
+                data = session.apply(result, frame=frame)
+                wm.progress_update(4)
         except Gesture3DInputError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}

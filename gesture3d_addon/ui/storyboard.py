@@ -63,8 +63,8 @@ class StoryboardJob:
             if not frames:
                 raise Gesture3DInputError(f"The Grease Pencil layer of '{gp.name}' has no keyframes: draw the storyboard's poses on it first.")
             self.items = [(f"{gp.name}@{f}", f) for f in frames]
-            self.view = view_from_world(context.scene.camera)
-        self.session = CharacterSession(arm, view_from_world=self.view)
+            self.view = view_from_world(self.scene.camera)
+        self.session = CharacterSession(arm, view_from_world=self.view, scene=self.scene)
         # one session per view: a camera that moves (or markers that switch it) between the
         # drawings sees the rig otherwise, and each frame's kept solutions keep their own
         self._sessions = {_view_key(self.view): self.session}
@@ -95,12 +95,13 @@ class StoryboardJob:
         key = _view_key(view)
         session = self._sessions.get(key)
         if session is None:
-            session = self._sessions[key] = CharacterSession(arm, view_from_world=view)
+            session = self._sessions[key] = CharacterSession(arm, view_from_world=view, scene=self.scene)
         session.armature = arm
         return session
 
     def step(self) -> bool:
         """Pose the next drawing; True while drawings remain."""
+        from ..blender.session import scene_at_frame
         if self.finished:
             return False
         label, frame = self.items[self.index]
@@ -118,12 +119,14 @@ class StoryboardJob:
             self.stop(str(exc))
             return False
         try:
-            # the Grease Pencil drawing as the scene stands at its frame (camera, depth)
-            drawing, scale, anchor, view = settings_drawing(
-                self.scene, self.settings, frame, svg_path=label if self.settings.source == "SVG" else None)
-            session = self._session_for(view, arm)
-            result = solve(session, self.settings, drawing, scale, anchor, frame)
-            session.apply(result, frame=frame)
+            # the scene goes to the drawing's frame once: the Grease Pencil drawing is read as
+            # the scene stands there (camera, depth), the rig seen and the pose keyed there
+            with scene_at_frame(self.scene, frame, keep=True):
+                drawing, scale, anchor, view = settings_drawing(
+                    self.scene, self.settings, frame, svg_path=label if self.settings.source == "SVG" else None)
+                session = self._session_for(view, arm)
+                result = solve(session, self.settings, drawing, scale, anchor, frame)
+                session.apply(result, frame=frame)
         except Gesture3DInputError as exc:
             self.failed.append((frame, str(exc)))
         else:
