@@ -171,3 +171,85 @@ def test_a_constraint_that_moves_written_bones_is_reported(knight):
     assert bone.endswith(".l") and any(k in bone for k in ("leg", "foot", "toes")), bone
     msg = session.constraint_warning()
     assert msg is not None and bone in msg and "constraint" in msg
+
+
+def test_unkeyed_edits_on_the_frame_do_not_change_the_keyed_pose(knight):
+    """The scene already on the frame (no frame change to evaluate it): a keyed location and
+    scale cleared without keying (Alt+G / Alt+S) are still what the frame's keys hold, so
+    the writer resets and keys them and the frame evaluates to the solved pose."""
+    import bpy
+    arm, session = knight
+    sk = session.skeleton
+    pb = arm.pose.bones["spine"]
+    for f in (1, 9):
+        pb.location, pb.scale = (0.0, 0.05, 0.0), (1.2, 1.2, 1.2)
+        pb.keyframe_insert("location", frame=f)
+        pb.keyframe_insert("scale", frame=f)
+    scene = bpy.context.scene
+    scene.frame_set(5)
+    pb.location, pb.scale = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)        # unkeyed
+    deltas, t = random_pose(sk, seed=11, max_angle=0.5)
+    session.apply(as_result(deltas, t), frame=5)
+    assert session.last_pose_gap[0] < 1e-4
+    scene.frame_set(4)
+    scene.frame_set(5)                                                # the frame as the keys give it
+    assert tuple(pb.location) == pytest.approx((0.0, 0.0, 0.0), abs=1e-6)
+    assert tuple(pb.scale) == pytest.approx((1.0, 1.0, 1.0), abs=1e-6)
+    _assert_blender_matches_fk(arm, sk, deltas, t)
+
+
+def _root_location_keyed(arm):
+    """Key the root's location at frame 1; its three F-curves."""
+    from gesture3d_addon.blender.pose_writer import pose_fcurves
+    pb = arm.pose.bones["root"]
+    pb.location = (0.3, 0.0, 0.0)
+    pb.keyframe_insert("location", frame=1)
+    return [c for c in pose_fcurves(arm) if c.data_path == 'pose.bones["root"].location']
+
+
+def test_a_locked_channel_is_refused_before_any_key(knight):
+    """A locked F-curve on a channel the writer keys: one input error naming it, before a
+    single key is made (keyframe_insert would skip it with a console line only)."""
+    from gesture3d_addon.core.errors import Gesture3DInputError
+    arm, session = knight
+    curves = _root_location_keyed(arm)
+    assert len(curves) == 3
+    curves[0].lock = True
+    before = channels(arm)
+    deltas, t = random_pose(session.skeleton, seed=12, max_angle=0.5)
+    with pytest.raises(Gesture3DInputError, match=r'pose.bones\["root"\].location\[0\].*locked.*unlock it'):
+        session.apply(as_result(deltas, t), frame=5)
+    assert channels(arm) == before
+
+
+def test_an_fcurve_modifier_that_moves_the_keyed_pose_is_reported(knight):
+    """A Noise modifier on the root's location moves the keyed pose off the solve: the pose
+    is read back as the keys give it, and the warning says so."""
+    arm, session = knight
+    _root_location_keyed(arm)[0].modifiers.new("NOISE").strength = 0.5
+    deltas, t = random_pose(session.skeleton, seed=13, max_angle=0.5)
+    session.apply(as_result(deltas, t), frame=5)
+    assert session.last_pose_gap[0] > 0.05
+    assert "F-curve modifier" in session.constraint_warning()
+
+
+def test_a_linked_armature_is_refused(clean_scene, tmp_path):
+    """An armature linked from a library without an override: keys made on it would be lost
+    when the file is saved, so it is an input error that says to make an override."""
+    import bpy
+    from gesture3d_addon.blender.character import find_armature, import_character
+    from gesture3d_addon.blender.session import CharacterSession
+    from gesture3d_addon.core.errors import Gesture3DInputError
+    from conftest import KNIGHT
+    name = find_armature(import_character(KNIGHT)).name
+    library = str(tmp_path / "knight_library.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=library, copy=True)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    with bpy.data.libraries.load(library, link=True) as (src, dst):
+        dst.objects = list(src.objects)
+    for o in dst.objects:
+        bpy.context.scene.collection.objects.link(o)
+    arm = bpy.data.objects[name]
+    assert arm.library is not None
+    with pytest.raises(Gesture3DInputError, match="linked from the library.*Library Override"):
+        CharacterSession(arm)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from gesture3d_addon.blender.session import CharacterSession
-from gesture3d_addon.core.kinematics import local_pose
+from gesture3d_addon.core.kinematics import forward_kinematics, local_pose
 from gesture3d_addon.core.rotations import axis_angle_to_matrix
 from gesture3d_addon.ui import overlay, state
 from gesture3d_addon.ui.operators import GESTURE3D_OT_pose_from_drawing
@@ -383,6 +383,19 @@ def test_cycle_survives_undo(knight, monkeypatch):
     bpy.ops.ed.undo()  # back to the best solution; the stale armature pointer is re-bound
     assert bpy.ops.gesture3d.cycle_solution(step=1) == {"FINISHED"}
     assert bpy.data.objects[name].animation_data is not None
+
+
+def test_cycle_survives_undo_and_redo(knight, monkeypatch):
+    """Undo then redo replaces the scene: the kept session finds its scene again by name,
+    and Next Solution still swaps the pose in place."""
+    _with_alternatives(monkeypatch, n_alt=1)
+    make_gp(knight, frames=(1,))
+    bpy.ops.ed.undo_push(message="start")
+    assert bpy.ops.gesture3d.pose_from_drawing() == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="Pose from Drawing")
+    assert bpy.ops.ed.undo() == {"FINISHED"} and bpy.ops.ed.redo() == {"FINISHED"}
+    assert bpy.ops.gesture3d.cycle_solution(step=1) == {"FINISHED"}
+    assert state.lookup(bpy.context).index == 1
 
 
 # ---------------------------------------------------------------- overlay
@@ -788,14 +801,18 @@ def test_storyboard_goes_to_each_drawing_frame_once(knight, frame_changes):
 
 def test_a_session_poses_in_its_own_scene(knight):
     """A session made for a scene that is not the context's (a storyboard run while the
-    window shows another scene) evaluates and keys the rig in its own scene: the frame moves
-    there, the context's scene stays where it is."""
+    window shows another scene) evaluates and keys the rig in its own scene, through a view
+    layer that shows it: the frame moves there, the context's scene stays where it is."""
     from gesture3d_addon.core.svg_reader import read_svg
     shown = bpy.context.scene
     own = bpy.data.scenes.new("Own")
-    own.collection.objects.link(knight)
-    for o in knight.children:
-        own.collection.objects.link(o)
+    character = bpy.data.collections.new("Character")
+    own.collection.children.link(character)
+    for o in [knight, *knight.children]:
+        character.objects.link(o)
+    # its first view layer leaves the character out; the second ("Shot") shows it
+    own.view_layers.new("Shot")
+    own.view_layers[0].layer_collection.children["Character"].exclude = True
     shown.frame_set(3)
     session = CharacterSession(knight, scene=own)
     assert session.scene == own
@@ -803,6 +820,15 @@ def test_a_session_poses_in_its_own_scene(knight):
     data = session.pose(drawing, scale=0.0051, frame=7, method="bind")
     assert own.frame_current == 7 and shown.frame_current == 3
     assert key_frames(knight, "hips") == {7}
+    # a pose away from the bind pose, read back as that scene's Shot layer evaluates it
+    sk = session.skeleton
+    result = copy.copy(session.last_result)
+    result.deltas = result.deltas.copy()
+    arm_bones = [sk.index("upperarm.l")]
+    arm_bones += [b for b in range(sk.n_bones) if sk.parents[b] in arm_bones]
+    result.deltas[arm_bones] = axis_angle_to_matrix(np.array([0.0, 0.0, 1.2])) @ result.deltas[arm_bones]
+    data = session.apply(result, frame=7)
+    assert session.last_pose_gap[0] < 1e-4 and session.constraint_warning() is None
     # the §3 joints are the rig as its own scene evaluates it, at the solved pose
-    world = np.array(knight.matrix_world) @ np.append(knight.pose.bones["hips"].head, 1.0)
-    assert np.allclose(data["joints"]["hips"]["head_3d"], world[:3], atol=1e-5)
+    heads, _ = forward_kinematics(sk, result.deltas, result.root_translation)
+    assert np.allclose(data["joints"]["hand.l"]["head_3d"], heads[sk.index("hand.l")], atol=1e-5)

@@ -5,8 +5,9 @@ import bpy
 import numpy as np
 from mathutils import Quaternion, Vector
 
+from ..core.errors import Gesture3DInputError
 from ..core.kinematics import forward_kinematics, local_pose
-from .frames import go_to_frame, view_layer_of
+from .frames import evaluate_at_frame, view_layer_of
 
 #: A written pose further than this (fraction of a bone's length) from the solve is reported.
 POSE_GAP_TOLERANCE = 1e-3
@@ -50,6 +51,52 @@ def set_rotation(pose_bone, quat) -> list[str]:
     return ["rotation_euler"]
 
 
+def require_local(armature) -> None:
+    """An input error for an armature linked from a library without a Library Override:
+    keys made on it live in this session only and are lost when the file is saved."""
+    lib = getattr(armature, "library", None)
+    if lib is not None:
+        raise Gesture3DInputError(
+            f"Armature '{armature.name}' is linked from the library '{lib.filepath}', so keys made on it "
+            "would not be saved: make it a Library Override (Object > Library Override > Make), then pose again.")
+
+
+def pose_fcurves(armature) -> list:
+    """The F-curves of ``armature``'s action: its slot's channel bag on every layer's strips
+    (Blender 4.4+ layered actions), else the action's own (4.2 legacy actions)."""
+    ad = armature.animation_data
+    if ad is None or ad.action is None:
+        return []
+    action = ad.action
+    layers = getattr(action, "layers", None)
+    if layers is not None and len(layers):
+        slot = getattr(ad, "action_slot", None)
+        out = []
+        for layer in layers:
+            for strip in layer.strips:
+                bag = strip.channelbag(slot) if slot is not None else None
+                if bag is not None:
+                    out.extend(bag.fcurves)
+        return out
+    return list(getattr(action, "fcurves", ()))
+
+
+def require_keyable(armature, bone_names) -> None:
+    """An input error, before anything is written, when a channel the writer keys on one of
+    ``bone_names`` is locked or baked to samples: ``keyframe_insert`` would skip it (Blender
+    only prints a line) and the frame would keep its old value."""
+    prefixes = tuple(f'pose.bones["{name}"]' for name in bone_names)
+    for fc in pose_fcurves(armature):
+        if not fc.data_path.startswith(prefixes):
+            continue
+        why = "locked" if fc.lock else ("baked to samples" if len(fc.sampled_points) else None)
+        if why:
+            raise Gesture3DInputError(
+                f"The F-curve {fc.data_path}[{fc.array_index}] of '{armature.name}' is {why}, so the pose "
+                f"cannot be keyed on it: {'unlock it' if fc.lock else 'turn its samples back into keyframes'} "
+                "in the Graph Editor (Channel menu), then pose again.")
+
+
 def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: bool = True,
                scene=None) -> int:
     """Write ``result`` (a PoseResult) onto ``armature``'s pose bones and key it.
@@ -66,11 +113,14 @@ def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: b
     Returns the number of bones written.
     """
     scene = bpy.context.scene if scene is None else scene
-    go_to_frame(scene, frame)
+    writing = bones_to_write(skeleton)
+    if keyframe and frame is not None:
+        require_keyable(armature, [skeleton.bone_names[b] for b in writing])
+    evaluate_at_frame(scene, frame, armature)
     quats, locs = local_pose(skeleton, result.deltas, result.root_translation)
     pose_bones = armature.pose.bones
     written = 0
-    for b in bones_to_write(skeleton):
+    for b in writing:
         pb = pose_bones[skeleton.bone_names[b]]
         paths = set_rotation(pb, quats[b])
         # the solved pose keeps every bone at its rest offset and size: a clip's location
@@ -85,14 +135,14 @@ def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: b
             for path in paths:
                 pb.keyframe_insert(data_path=path, frame=int(frame), group=pb.name)
         written += 1
-    view_layer_of(scene).update()
+    view_layer_of(scene, armature).update()
     return written
 
 
 def read_posed_bones(armature, skeleton, scene=None):
     """Posed ``(heads, tails)``, each ``(B, 3)``, in the skeleton's view frame, as Blender
     evaluates them in ``scene`` (None: the context's; ``view_layer.update()`` first)."""
-    view_layer_of(bpy.context.scene if scene is None else scene).update()
+    view_layer_of(bpy.context.scene if scene is None else scene, armature).update()
     m = skeleton.view_from_armature
     heads = np.array([armature.pose.bones[n].head[:] for n in skeleton.bone_names])
     tails = np.array([armature.pose.bones[n].tail[:] for n in skeleton.bone_names])

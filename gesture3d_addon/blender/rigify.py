@@ -30,7 +30,8 @@ from mathutils import Matrix, Vector
 from ..core.kinematics import forward_kinematics
 from ..core.rotations import orthonormalize
 from ..core.skeleton import Skeleton, is_body_bone_name
-from .frames import go_to_frame, view_layer_of
+from .frames import evaluate_at_frame, view_layer_of
+from .pose_writer import require_keyable
 
 ORG, DEF, MCH = "ORG-", "DEF-", "MCH-"
 #: Custom property of Rigify limb parents: 0.0 = IK, 1.0 = FK.
@@ -239,9 +240,14 @@ def write_pose_rigify(armature, skeleton, result, frame: int | None = None, keyf
     elsewhere) in ``scene`` (None: the context's). Returns the number of controls written.
     """
     scene = bpy.context.scene if scene is None else scene
-    view_layer = view_layer_of(scene)
-    go_to_frame(scene, frame)
+    view_layer = view_layer_of(scene, armature)
+    evaluate_at_frame(scene, frame, armature)
     key_frame = int(frame) if (keyframe and frame is not None) else None
+    if key_frame is not None:   # every channel keyed below, before the first key is made
+        keyed = [pb.name for pb in ik_fk_switches(armature)] + [n for n in BODY_CONTROLS if n in armature.pose.bones]
+        keyed += [c for c in (control_for_org(armature, skeleton.bone_names[b])
+                              for b in range(skeleton.n_bones) if skeleton.posing[b]) if c is not None]
+        require_keyable(armature, keyed)
     set_fk(armature, key_frame)
     view_layer.update()
     pose_bones = armature.pose.bones

@@ -11,8 +11,8 @@ from ..core.result_json import result_dict
 from ..core.skeleton import build_joint_graph
 from ..core.svg_reader import read_svg
 from .character import find_armature, import_character, skeleton_from_armature, skinned_meshes
-from .frames import go_to_frame, scene_at_frame
-from .pose_writer import POSE_GAP_TOLERANCE, pose_gap, read_posed_bones, write_pose
+from .frames import evaluate_animation, go_to_frame, scene_at_frame
+from .pose_writer import POSE_GAP_TOLERANCE, pose_gap, read_posed_bones, require_local, write_pose
 from .rig_limits import read_rig_limits
 from .rigify import is_rigify_rig, skeleton_from_rigify, write_pose_rigify
 
@@ -22,9 +22,11 @@ class CharacterSession:
     for every drawing (a storyboard keys many frames from one session)."""
 
     def __init__(self, armature, bones=None, view_from_world=None, scene=None):
+        require_local(armature)
         self.armature = armature
         self._bones, self._view = bones, view_from_world
-        self._scene = scene                # None: the context's scene at each use
+        # by name: an undo or redo replaces the Scene (a kept session is used after one)
+        self._scene_name = None if scene is None else scene.name
         self._build()
         self.last_result = None
         self.last_pose_gap = None          # (fraction of a bone length, bone name) of the last apply
@@ -74,6 +76,10 @@ class CharacterSession:
         self._follow(None)
         writer = write_pose_rigify if self.rigify else write_pose
         writer(self.armature, self.skeleton, result, frame=frame, keyframe=keyframe, scene=scene)
+        if keyframe and frame is not None:
+            # the pose the keys give (an F-curve modifier, an NLA strip or a driver on a
+            # keyed channel moves it off the values set), not the values set
+            evaluate_animation(scene, self.armature)
         heads, tails = read_posed_bones(self.armature, self.skeleton, scene)
         self.last_result = result
         # a Rigify rig is posed through its controls: its bones follow them, not our FK
@@ -91,8 +97,9 @@ class CharacterSession:
             return None
         gap, bone = self.last_pose_gap
         return (f"The keyed pose differs from the solved one by {100 * gap:.0f}% of a bone length at "
-                f"'{bone}': a constraint on the rig (IK, Copy Rotation, Child Of ...) moves it. "
-                f"Mute that constraint or switch the limb to FK, then pose again.")
+                f"'{bone}': a constraint on the rig (IK, Copy Rotation, Child Of ...) moves it, or a "
+                f"driver, an NLA strip or an F-curve modifier on its channels does. Mute it or switch "
+                f"the limb to FK, then pose again.")
 
     def pose(self, drawing: Drawing, scale="auto", frame: int | None = 1, method: str = DEFAULT_METHOD,
              anchor: str = "ground") -> dict:
@@ -107,8 +114,10 @@ class CharacterSession:
 
     @property
     def scene(self):
-        """The scene the rig is posed in: the one given, else the context's."""
-        return self._scene if self._scene is not None else bpy.context.scene
+        """The scene the rig is posed in: the one given (while the file has it), else the
+        context's."""
+        scene = None if self._scene_name is None else bpy.data.scenes.get(self._scene_name)
+        return scene if scene is not None else bpy.context.scene
 
 
 def _placement(armature) -> np.ndarray:
