@@ -60,6 +60,9 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--start-frame", type=int, default=1)
     batch.add_argument("--frame-step", type=int, default=1)
     batch.add_argument("--json-dir", default=None, help="write DIR/<drawing stem>.json per drawing")
+    batch.add_argument("--independent", action="store_true",
+                       help="pose each drawing on its own (default: each drawing's fit also starts "
+                            "from the pose of the drawing before it)")
     return parser
 
 
@@ -154,7 +157,11 @@ def run(argv) -> int:
 
     from .blender.session import CharacterSession     # imports bpy
     session = CharacterSession.load(args.character, armature=args.armature, bones=_bone_list(args.bones))
-    results = [session.solve(d, scale=scale, method=method, frame=f) for d, f in zip(drawings, frames)]
+    results = []
+    for d, f in zip(drawings, frames):
+        # a storyboard's drawings in order: the pose before is one more start of the fit
+        previous = None if (args.command == "pose" or args.independent or not results) else (results[-1], None)
+        results.append(session.solve(d, scale=scale, method=method, frame=f, previous=previous))
     # Every solve succeeded: now write into the scene, then the files.
     dicts, warnings = [], []
     for p, r, f in zip(paths, results, frames):

@@ -373,3 +373,35 @@ print("GAP", gap)
         for bone in want:
             assert np.allclose(got[bone]["head_2d"], want[bone]["head_2d"], atol=1e-3), (name, bone)
             assert np.allclose(got[bone]["head_3d"], want[bone]["head_3d"], atol=1e-5), (name, bone)
+
+
+@pytest.mark.parametrize("independent", [False, True])
+def test_batch_starts_each_fit_from_the_pose_before(tmp_path, monkeypatch, independent):
+    """``batch`` solves drawing i with drawing i-1's result as a start (the storyboard's
+    default); ``--independent`` solves each alone; ``pose`` has no drawing before."""
+    import bpy
+    from gesture3d_addon import cli
+    from gesture3d_addon.blender.session import CharacterSession
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    real = CharacterSession.solve
+    calls = []
+
+    def solve(self, drawing, **kw):
+        result = real(self, drawing, **kw)
+        calls.append((kw.get("previous"), result))
+        return result
+
+    monkeypatch.setattr(CharacterSession, "solve", solve)
+    args = ["batch", "--character", KNIGHT, "--drawings", FIGURE_SVG, FIGURE_SVG, FIGURE_SVG,
+            "--method", "bind", "--scale", "0.0051"] + (["--independent"] if independent else [])
+    assert cli.run(args) == 0
+    (p0, r0), (p1, r1), (p2, _) = calls
+    assert p0 is None
+    if independent:
+        assert p1 is None and p2 is None
+    else:
+        assert p1[0] is r0 and p1[1] is None and p2[0] is r1
+    calls.clear()
+    assert cli.run(["pose", "--character", KNIGHT, "--drawing", FIGURE_SVG, "--method", "bind"]) == 0
+    assert [p for p, _ in calls] == [None]
+    bpy.ops.wm.read_factory_settings(use_empty=True)

@@ -102,3 +102,74 @@ def test_a_scale_far_off_says_which_way(knight, scale, words):
     with pytest.raises(Gesture3DScaleError, match=words) as info:
         session.solve(read_svg(FIGURE_SVG), scale=scale, method="bind")
     assert info.value.character_larger == (scale < 1)
+
+
+def test_the_previous_drawings_pose_is_one_more_start_of_the_fit(knight, monkeypatch):
+    """``previous`` (a storyboard's drawing before): the fit gets that pose as its last
+    start, the bone deltas as they are and its joints' 2D box centred on the drawing's;
+    without it the starts are the same less that one. Other methods ignore it; a start
+    of the wrong shape is refused."""
+    from gesture3d_addon.core import fitting
+    from gesture3d_addon.core.pipeline import solve_pose
+    from gesture3d_addon.core.rotations import axis_angle_to_matrix
+    _, session = knight
+    sk, graph = session.skeleton, session.graph
+    drawing = read_svg(FIGURE_SVG)
+    before = session.solve(drawing, scale=0.0051, method="bind")
+    before.deltas = before.deltas.copy()
+    before.deltas[sk.index("upperarm.l")] = axis_angle_to_matrix(np.array([0.0, 0.9, 0.0]))
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def fit(skeleton, graph, drawing, s, starts, **kw):
+        seen.append((s, starts))
+        raise Stop
+
+    monkeypatch.setattr(fitting, "fit_pose_to_drawing", fit)
+    for previous in (None, (before, None)):
+        with pytest.raises(Stop):
+            session.solve(drawing, scale=0.0051, method="gesture3d_fit", previous=previous)
+    (s, alone), (_, followed) = seen
+    assert len(followed) == len(alone) + 1
+    for (d0, t0), (d1, t1) in zip(alone, followed):
+        assert np.array_equal(d0, d1) and np.array_equal(t0, t1)
+    d, t = followed[-1]
+    assert np.array_equal(d, before.deltas)
+    p2 = project_to_drawing(joint_positions(sk, graph, d, t), s, (0.0, 0.0))
+    lo, hi = drawing.bbox()
+    assert np.allclose((p2.min(axis=0) + p2.max(axis=0)) / 2, (lo + hi) / 2, atol=1e-9 * drawing.diagonal())
+    # the bind baseline has no fit: the same result with or without it
+    alone_bind = session.solve(drawing, scale=0.0051, method="bind")
+    followed_bind = session.solve(drawing, scale=0.0051, method="bind", previous=(before, None))
+    assert np.array_equal(alone_bind.deltas, followed_bind.deltas)
+    with pytest.raises(ValueError, match="start_pose"):
+        solve_pose(sk, drawing, scale=0.0051, method="bind", graph=graph, start_pose=np.eye(3))
+
+
+def test_a_pose_solved_through_another_view_is_turned_into_this_one(knight):
+    """``pose_seen_here``: a pose solved by a session seeing the rig from the front, brought
+    into a session looking through a camera turned 30 degrees, puts every bone along the
+    same world direction; another rig's pose (other bones) gives None."""
+    from gesture3d_addon.blender.session import CharacterSession
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    from gesture3d_addon.core.rotations import axis_angle_to_matrix
+    arm, front = knight
+    a = np.radians(30.0)
+    turned_view = axis_angle_to_matrix(np.array([0.0, 0.0, a])) @ axis_angle_to_matrix(np.array([0.2, 0.0, 0.0]))
+    turned = CharacterSession(arm, view_from_world=turned_view)
+    rng = np.random.default_rng(5)
+    sk = front.skeleton
+    deltas = np.stack([axis_angle_to_matrix(rng.normal(size=3) * 0.4) for _ in range(sk.n_bones)])
+    pose = front.solve(read_svg(FIGURE_SVG), scale=0.0051, method="bind")
+    pose.deltas = deltas
+    here = turned.pose_seen_here(pose, None)
+    h0, t0 = forward_kinematics(sk, deltas, np.zeros(3))
+    h1, t1 = forward_kinematics(turned.skeleton, here, np.zeros(3))
+    world_front = (t0 - h0)                                   # the Front view is the world
+    world_turned = (t1 - h1) @ turned_view                    # view -> world: Vᵀ x, row-wise x V
+    assert np.allclose(world_front, world_turned, atol=1e-9)
+    assert not np.allclose(here, deltas, atol=1e-3)
+    pose.deltas = deltas[:-1]
+    assert turned.pose_seen_here(pose, None) is None

@@ -832,3 +832,33 @@ def test_a_session_poses_in_its_own_scene(knight):
     # the §3 joints are the rig as its own scene evaluates it, at the solved pose
     heads, _ = forward_kinematics(sk, result.deltas, result.root_translation)
     assert np.allclose(data["joints"]["hand.l"]["head_3d"], heads[sk.index("hand.l")], atol=1e-5)
+
+
+@pytest.mark.parametrize("follow", [True, False])
+def test_storyboard_starts_each_fit_from_the_pose_before(knight, monkeypatch, follow):
+    """Start from Previous Pose (on by default): each drawing after the first is solved with
+    the drawing before's result and view as a start; a drawing that fails leaves the last
+    posed one as the next one's start. Off: each drawing is solved alone."""
+    assert bpy.context.scene.gesture3d.follow_previous
+    make_gp(knight, frames=(1, 5, 9, 13), empty_frames=(9,))
+    bpy.context.scene.gesture3d.follow_previous = follow
+    real = CharacterSession.solve
+    calls = []
+
+    def solve(self, drawing, **kw):
+        result = real(self, drawing, **kw)
+        calls.append((kw.get("frame"), kw.get("previous"), result))
+        return result
+
+    monkeypatch.setattr(CharacterSession, "solve", solve)
+    assert bpy.ops.gesture3d.pose_all_frames() == {"FINISHED"}
+    frames = [f for f, _, _ in calls]
+    assert frames == [1, 5, 13]                 # frame 9's drawing is empty: not solved
+    previous = {f: p for f, p, _ in calls}
+    results = {f: r for f, _, r in calls}
+    assert previous[1] is None
+    if follow:
+        assert previous[5][0] is results[1] and previous[13][0] is results[5]
+        assert np.allclose(previous[5][1], np.eye(3))        # the Front view: no scene camera
+    else:
+        assert previous[5] is None and previous[13] is None

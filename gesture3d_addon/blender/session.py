@@ -59,14 +59,29 @@ class CharacterSession:
         return cls(find_armature(objects, armature), bones=bones)
 
     def solve(self, drawing: Drawing, scale="auto", method: str = DEFAULT_METHOD, anchor: str = "ground",
-              n_alternatives: int = 0, frame: int | None = None):
+              n_alternatives: int = 0, frame: int | None = None, previous=None):
         """Solve a pose without touching the scene (the rig's rotation limits honoured), for
         the rig where it stands at ``frame`` (None: the current frame); pass the frame it will
         be applied at. Returns a core PoseResult; ``n_alternatives`` ranked alternatives are
-        lifted too."""
+        lifted too. ``previous``: ``(PoseResult, view_from_world (3, 3) or None)`` of the
+        drawing before (a storyboard's), whose pose the fit also starts from."""
         self._follow(frame)
+        start_pose = None if previous is None else self.pose_seen_here(*previous)
         return solve_pose(self.skeleton, drawing, scale=scale, method=method, graph=self.graph, anchor=anchor,
-                          limits=self.limits, n_alternatives=n_alternatives)
+                          limits=self.limits, n_alternatives=n_alternatives, start_pose=start_pose)
+
+    def pose_seen_here(self, result, view_from_world=None) -> np.ndarray:
+        """``(B, 3, 3)``: the bone deltas of ``result``, solved in the view ``view_from_world``
+        ((3, 3), None: the Front view), in this session's view: ``V Vₚᵀ δ Vₚ Vᵀ`` (a delta is
+        a rotation of the view frame: ``δ_view = V δ_world Vᵀ``). None when ``result`` has
+        other bones (another rig's)."""
+        deltas = np.asarray(result.deltas, float)
+        if deltas.shape != (self.skeleton.n_bones, 3, 3):
+            return None
+        here = np.eye(3) if self._view is None else np.asarray(self._view, float)
+        there = np.eye(3) if view_from_world is None else np.asarray(view_from_world, float)
+        turn = here @ there.T
+        return turn @ deltas @ turn.T
 
     def apply(self, result, frame: int | None = 1, keyframe: bool = True) -> dict:
         """Write ``result`` onto the armature (keyed at ``frame``) and return the

@@ -205,7 +205,7 @@ def place_on_ground(skeleton: Skeleton, graph: JointGraph, deltas, root_translat
 
 def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = DEFAULT_METHOD,
                graph: JointGraph | None = None, anchor: str = "ground", limits=None,
-               n_alternatives: int = 0) -> PoseResult:
+               n_alternatives: int = 0, start_pose=None) -> PoseResult:
     """Pose ``skeleton`` from ``drawing``.
 
     scale : world units per SVG unit, or None / 'auto' to estimate it
@@ -217,6 +217,11 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
     limits : the rig's rotation limits (``depth.RigLimits``) or None
     n_alternatives : also lift this many of the matcher's ranked alternative embeddings to
         3D (``PoseResult.alternatives``; left/right and depth flips a user may prefer)
+    start_pose : ``(B, 3, 3)`` deltas of a pose the fit also starts from (centred on the
+        drawing: ``fitting.pose_start``), or None. A storyboard passes its previous
+        drawing's pose: consecutive drawings are often near, and the pose from the
+        drawing before is a better start than the bind pose where the drawing alone is
+        ambiguous. Only the default method uses it.
     """
     if method not in METHODS:
         raise Gesture3DInputError(f"Unknown method '{method}': use one of {', '.join(METHODS)}.")
@@ -225,6 +230,10 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
     if not drawing.strokes or len(drawing.points) < 2:
         raise Gesture3DInputError(
             f"The drawing {drawing.source} has no strokes: draw the pose first.")
+    if start_pose is not None:
+        start_pose = np.asarray(start_pose, float)
+        if start_pose.shape != (skeleton.n_bones, 3, 3) or not np.all(np.isfinite(start_pose)):
+            raise ValueError(f"start_pose must be finite ({skeleton.n_bones}, 3, 3) deltas, not {start_pose.shape}")
     t0 = time.perf_counter()
     graph = graph if graph is not None else build_joint_graph(skeleton)
     s = check_scale(scale)
@@ -233,7 +242,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         s = s_auto
         if method == "gesture3d_fit" and AUTO_SCALE_PROBE and len(skeleton.triangles):
             return _solve_at_found_scale(skeleton, drawing, s_auto, graph, anchor, limits,
-                                         n_alternatives, t0)
+                                         n_alternatives, t0, start_pose)
     elif not (1 / MAX_SCALE_MISMATCH <= s / s_auto <= MAX_SCALE_MISMATCH):
         # at scale s the character spans c_size / s drawing units, the drawing d_size = c_size / s_auto
         factor, larger = max(s / s_auto, s_auto / s), s < s_auto
@@ -308,6 +317,9 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
             starts = [(depth.deltas, depth.root_translation)]
             starts += [(d.deltas, d.root_translation) for d in alt_depths[:FIT_ALTERNATIVES]]
             starts += fit_bind
+            if start_pose is not None:
+                from .fitting import pose_start
+                starts.append(pose_start(skeleton, graph, drawing, s, start_pose))
             fitted = fit_pose_to_drawing(skeleton, graph, drawing, s, starts,
                                          restarts=fit_restarts, ahead=ahead)
             deltas = project_pose(skeleton, fitted.deltas, limits)   # the rig's locks and limits
@@ -329,7 +341,8 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         return result
 
 
-def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alternatives, t0):
+def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alternatives, t0,
+                          start_pose=None):
     """:func:`solve_pose` with the default method at ``scale='auto'``: quick fits try the
     box estimate ``s_box`` (``fitting.scale.probe_scale``: it is a few percent off for most
     poses and far off for some views, and the fit is lost beyond a few percent); the pose
@@ -347,7 +360,8 @@ def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alt
     t_probe = time.perf_counter()
     s_probe, _ = probe_scale(skeleton, graph, drawing, s_box)
     t_probed = time.perf_counter()
-    best = solve_pose(skeleton, drawing, s_probe, "gesture3d_fit", graph, anchor, limits, n_alternatives)
+    best = solve_pose(skeleton, drawing, s_probe, "gesture3d_fit", graph, anchor, limits, n_alternatives,
+                      start_pose)
     s_refined = s_probe
     t_refine = t_refined = time.perf_counter()
     if AUTO_SCALE_REFINE and "fit" in best.energy:
@@ -356,7 +370,7 @@ def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alt
         t_refined = time.perf_counter()
         if abs(np.log(s_refined / s_probe)) > AUTO_SCALE_REFINE_MIN:
             best = solve_pose(skeleton, drawing, s_refined, "gesture3d_fit", graph, anchor, limits,
-                              n_alternatives)
+                              n_alternatives, start_pose)
     for r in [best, *best.alternatives]:
         r.energy["scale_box"] = float(s_box)
         r.energy["scale_probe_factor"] = float(s_probe / s_box)

@@ -50,12 +50,13 @@ def method(settings) -> str:
     return m if m in METHODS else DEFAULT_METHOD
 
 
-def solve(session, settings, drawing, scale, anchor, frame=None):
+def solve(session, settings, drawing, scale, anchor, frame=None, previous=None):
     """``session.solve`` with the panel's method and number of alternatives, for the rig where
-    it stands at ``frame`` (None: the current frame)."""
+    it stands at ``frame`` (None: the current frame); ``previous``: the drawing before's
+    ``(result, view)``, a start of the fit."""
     try:
         return session.solve(drawing, scale=scale, method=method(settings), anchor=anchor,
-                             n_alternatives=int(settings.alternatives), frame=frame)
+                             n_alternatives=int(settings.alternatives), frame=frame, previous=previous)
     except Gesture3DScaleError as exc:
         if settings.source == "SVG":
             raise

@@ -71,6 +71,10 @@ class Gesture3DSettings(bpy.types.PropertyGroup):
                                description="Folder of SVG drawings, posed in name order")
     start_frame: IntProperty(name="Start", default=1, description="Frame of the first SVG drawing")
     frame_step: IntProperty(name="Step", default=1, min=1, description="Frames between SVG drawings")
+    follow_previous: BoolProperty(
+        name="Start from Previous Pose", default=True,
+        description="Each drawing's fit also starts from the pose of the drawing before it "
+                    "(consecutive drawings are often near: fewer flips between frames)")
     # Set once from the add-on preferences for a new scene.
     initialized: BoolProperty(default=False, options={"HIDDEN"})
 

@@ -53,12 +53,31 @@ def bind_starts(skeleton, graph, drawing, scale, yaws_deg=DEFAULT_YAWS_DEG, cent
             p2 = project(skin(model, R, T), scale)                 # (V, 2) SVG units
         else:
             p2 = project_to_drawing(joint_positions(skeleton, graph, d, np.zeros(3)), scale, (0.0, 0.0))
-        shift = (lo + hi) / 2 - (p2.min(axis=0) + p2.max(axis=0)) / 2
-        start_height, drawn_height = np.ptp(p2[:, 1]), hi[1] - lo[1]
-        if drawn_height < top_when_shorter * start_height:
-            shift[1] = lo[1] - p2[:, 1].min()          # SVG y points down: the tops meet
-        out.append((d, np.array([shift[0] * scale, 0.0, -shift[1] * scale])))
+        out.append((d, _placed_on(p2, lo, hi, scale, top_when_shorter)))
     return out
+
+
+def _placed_on(p2, lo, hi, scale, top_when_shorter=0.0) -> np.ndarray:
+    """``(3,)`` root translation that moves points ``p2 (N, 2)`` (SVG units, posed at zero
+    translation) to have their box centred on the drawing's box ``lo, hi (2,)``, or their
+    top on its top where the drawing is less than ``top_when_shorter`` × their height."""
+    shift = (lo + hi) / 2 - (p2.min(axis=0) + p2.max(axis=0)) / 2
+    start_height, drawn_height = np.ptp(p2[:, 1]), hi[1] - lo[1]
+    if drawn_height < top_when_shorter * start_height:
+        shift[1] = lo[1] - p2[:, 1].min()          # SVG y points down: the tops meet
+    return np.array([shift[0] * scale, 0.0, -shift[1] * scale])
+
+
+def pose_start(skeleton, graph, drawing, scale, deltas):
+    """``(deltas (B, 3, 3), root_translation (3,))``: the pose ``deltas`` (another drawing's,
+    a storyboard's previous one) as a start for this drawing, its joints' 2D box centred on
+    the drawing's box (offset-0 drawing frame)."""
+    deltas = np.asarray(deltas, float)
+    if deltas.shape != (skeleton.n_bones, 3, 3) or not np.all(np.isfinite(deltas)):
+        raise ValueError(f"pose_start: deltas must be finite ({skeleton.n_bones}, 3, 3), not {deltas.shape}")
+    p2 = project_to_drawing(joint_positions(skeleton, graph, deltas, np.zeros(3)), scale, (0.0, 0.0))
+    lo, hi = drawing.bbox()
+    return deltas.copy(), _placed_on(p2, lo, hi, scale)
 
 
 def _has_posing_ancestor(sk, b):
