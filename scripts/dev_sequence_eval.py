@@ -11,14 +11,16 @@ with the default method.
     python scripts/dev_sequence_eval.py --sequences knight_throw,mage_interact --modes previous
 
 Session 27 (December 2026), 40 drawings of the five sequences below, with the solver of
-the benchmark (40c6f27): successes 31 -> 34 (knight_throw 6 -> 6, mage_interact 7 -> 8,
-barbarian_use_item 7 -> 8, knight_pickup 7 -> 7, cesiumman_anim_0 4 -> 5; 4 gained, 1
-lost), PCK@0.05 95.6 -> 97.4%, mean bone angle 13.4 -> 10.9 degrees; 15 drawings end at a
-lower fit energy, 11 at a higher one (an added start changes the search's path), the
-first drawing of each sequence is the very same; the solve time per drawing is about the
-same (median ratio 1.0). Measured first on knight_throw and mage_interact (13 -> 14 of
-16), then checked on the other three, made after that (18 -> 20 of 24). See the numbers
-printed by this script for the figures of the solver at hand.
+the benchmark (40c6f27), in two processes side by side on 2 cores (so each drawing's two
+times are alike, not a single solve's): successes 31 -> 34 (knight_throw 6 -> 6, mage_interact 7 -> 8,
+barbarian_use_item 7 -> 8, knight_pickup 6 -> 6, cesiumman_anim_0 5 -> 6: 4 gained,
+knight_pickup f006 lost), PCK@0.05 95.6 -> 97.4%, mean bone angle 13.4 -> 10.8 degrees;
+16 drawings end at a lower fit energy, 11 at a higher one (an added start changes the
+search's path), the first drawing of each sequence is the very same; the solve time about
+the same (median per-drawing ratio 0.94). First measured with a scratch version of the
+same start on knight_throw and mage_interact (13 -> 14 of 16), then checked on the other
+three, chosen after that (18 -> 20 of 24), then re-run with the committed code (these
+numbers: ``--sequences knight_throw,mage_interact`` and the other three, side by side).
 """
 from __future__ import annotations
 
