@@ -157,11 +157,12 @@ def run(argv) -> int:
 
     from .blender.session import CharacterSession     # imports bpy
     session = CharacterSession.load(args.character, armature=args.armature, bones=_bone_list(args.bones))
-    results = []
+    results, previous = [], None
     for d, f in zip(drawings, frames):
-        # a storyboard's drawings in order: the pose before is one more start of the fit
-        previous = None if (args.command == "pose" or args.independent or not results) else (results[-1], None)
         results.append(session.solve(d, scale=scale, method=method, frame=f, previous=previous))
+        if args.command == "batch" and not args.independent:
+            # a storyboard's drawings in order: this pose is one more start of the next fit
+            previous = (results[-1], session.skeleton)
     # Every solve succeeded: now write into the scene, then the files.
     dicts, warnings = [], []
     for p, r, f in zip(paths, results, frames):

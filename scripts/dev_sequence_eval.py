@@ -9,6 +9,7 @@ with the default method.
 
     python scripts/dev_sequence_eval.py                      # generate, pose both ways, compare
     python scripts/dev_sequence_eval.py --sequences knight_throw,mage_interact --modes previous
+    python scripts/dev_sequence_eval.py --no-generate --scale-auto      # at the scale auto finds
 
 Session 27 (December 2026), 40 drawings of the five sequences below, with the solver of
 the benchmark (40c6f27), in two processes side by side on 2 cores (so each drawing's two
@@ -56,8 +57,9 @@ def generate(names, cases_dir: Path) -> None:
     mb.generate(cases_dir, poses=poses, log=lambda *_: None)
 
 
-def pose_sequence(name: str, mode: str, cases_dir: Path) -> list[dict]:
-    """Pose one sequence's clean drawings in order; one row of §5 metrics per drawing."""
+def pose_sequence(name: str, mode: str, cases_dir: Path, scale_auto: bool = False) -> list[dict]:
+    """Pose one sequence's clean drawings in order (at their own scale, or ``scale_auto``:
+    at the scale ``auto`` finds); one row of §5 metrics per drawing."""
     from benchlib import metrics as M
     from benchlib.svgio import drawing_diagonal, read_svg_polylines
     from gesture3d_addon.blender.session import CharacterSession
@@ -73,11 +75,11 @@ def pose_sequence(name: str, mode: str, cases_dir: Path) -> list[dict]:
             parents = {b.name: (b.parent.name if b.parent else None) for b in session.armature.data.bones}
         svg = path.with_suffix(".svg")
         t0 = time.perf_counter()
-        result = session.solve(read_svg(str(svg)), scale=truth["scale"], frame=1,
+        result = session.solve(read_svg(str(svg)), scale="auto" if scale_auto else truth["scale"], frame=1,
                                previous=previous if mode == "previous" else None)
         data = session.apply(result, frame=1)
         wall = time.perf_counter() - t0
-        previous = (result, None)
+        previous = (result, session.skeleton)
         m = M.case_metrics(data["joints"], truth, parents, drawing_diagonal(read_svg_polylines(str(svg))))
         rows.append({"name": path.stem, "pck05": m["pck05"], "angle_mean": m["angle_mean"],
                      "success": m["success"], "fit_energy": result.energy.get("fit"), "wall_s": wall})
@@ -112,6 +114,7 @@ def main(argv=None) -> int:
     ap.add_argument("--modes", default=",".join(MODES), help="independent, previous or both")
     ap.add_argument("--cases-dir", default=str(CASES))
     ap.add_argument("--no-generate", action="store_true", help="the cases are drawn already")
+    ap.add_argument("--scale-auto", action="store_true", help="pose at --scale auto, not the cases' own scale")
     ap.add_argument("--results", default=str(ROOT / "out" / "sequences" / "results.json"))
     args = ap.parse_args(argv)
     names = [n for n in args.sequences.split(",") if n]
@@ -125,7 +128,7 @@ def main(argv=None) -> int:
     rows_by_mode = {m: [] for m in modes}
     for name in names:
         for mode in modes:
-            rows_by_mode[mode] += pose_sequence(name, mode, cases_dir)
+            rows_by_mode[mode] += pose_sequence(name, mode, cases_dir, args.scale_auto)
     Path(args.results).parent.mkdir(parents=True, exist_ok=True)
     Path(args.results).write_text(json.dumps(rows_by_mode, indent=1))
     print(summary(rows_by_mode))

@@ -388,20 +388,20 @@ def test_batch_starts_each_fit_from_the_pose_before(tmp_path, monkeypatch, indep
 
     def solve(self, drawing, **kw):
         result = real(self, drawing, **kw)
-        calls.append((kw.get("previous"), result))
+        calls.append((kw.get("previous"), result, self.skeleton))
         return result
 
     monkeypatch.setattr(CharacterSession, "solve", solve)
     args = ["batch", "--character", KNIGHT, "--drawings", FIGURE_SVG, FIGURE_SVG, FIGURE_SVG,
             "--method", "bind", "--scale", "0.0051"] + (["--independent"] if independent else [])
     assert cli.run(args) == 0
-    (p0, r0), (p1, r1), (p2, _) = calls
+    (p0, r0, s0), (p1, r1, s1), (p2, _, _) = calls
     assert p0 is None
     if independent:
         assert p1 is None and p2 is None
     else:
-        assert p1[0] is r0 and p1[1] is None and p2[0] is r1
+        assert p1[0] is r0 and p1[1] is s0 and p2[0] is r1 and p2[1] is s1
     calls.clear()
     assert cli.run(["pose", "--character", KNIGHT, "--drawing", FIGURE_SVG, "--method", "bind"]) == 0
-    assert [p for p, _ in calls] == [None]
+    assert [c[0] for c in calls] == [None]
     bpy.ops.wm.read_factory_settings(use_empty=True)

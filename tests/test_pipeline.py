@@ -104,11 +104,12 @@ def test_a_scale_far_off_says_which_way(knight, scale, words):
     assert info.value.character_larger == (scale < 1)
 
 
-def test_the_previous_drawings_pose_is_one_more_start_of_the_fit(knight, monkeypatch):
+@pytest.mark.parametrize("scale", [0.0051, "auto"])
+def test_the_previous_drawings_pose_is_one_more_start_of_the_fit(knight, monkeypatch, scale):
     """``previous`` (a storyboard's drawing before): the fit gets that pose as its last
-    start, the bone deltas as they are and its joints' 2D box centred on the drawing's;
-    without it the starts are the same less that one. Other methods ignore it; a start
-    of the wrong shape is refused."""
+    start, the bone deltas as they are and its joints' 2D box centred on the drawing's at
+    the scale solved at (at ``auto`` the probed one); without it the starts are the same
+    less that one. Other methods ignore it; a start of the wrong shape is refused."""
     from gesture3d_addon.core import fitting
     from gesture3d_addon.core.pipeline import solve_pose
     from gesture3d_addon.core.rotations import axis_angle_to_matrix
@@ -128,10 +129,11 @@ def test_the_previous_drawings_pose_is_one_more_start_of_the_fit(knight, monkeyp
         raise Stop
 
     monkeypatch.setattr(fitting, "fit_pose_to_drawing", fit)
-    for previous in (None, (before, None)):
+    for previous in (None, (before, sk)):
         with pytest.raises(Stop):
-            session.solve(drawing, scale=0.0051, method="gesture3d_fit", previous=previous)
-    (s, alone), (_, followed) = seen
+            session.solve(drawing, scale=scale, method="gesture3d_fit", previous=previous)
+    (s, alone), (s_followed, followed) = seen
+    assert s == s_followed and (scale == "auto" or s == scale)
     assert len(followed) == len(alone) + 1
     for (d0, t0), (d1, t1) in zip(alone, followed):
         assert np.array_equal(d0, d1) and np.array_equal(t0, t1)
@@ -140,36 +142,82 @@ def test_the_previous_drawings_pose_is_one_more_start_of_the_fit(knight, monkeyp
     p2 = project_to_drawing(joint_positions(sk, graph, d, t), s, (0.0, 0.0))
     lo, hi = drawing.bbox()
     assert np.allclose((p2.min(axis=0) + p2.max(axis=0)) / 2, (lo + hi) / 2, atol=1e-9 * drawing.diagonal())
+    if scale == "auto":
+        return
     # the bind baseline has no fit: the same result with or without it
     alone_bind = session.solve(drawing, scale=0.0051, method="bind")
-    followed_bind = session.solve(drawing, scale=0.0051, method="bind", previous=(before, None))
+    followed_bind = session.solve(drawing, scale=0.0051, method="bind", previous=(before, sk))
     assert np.array_equal(alone_bind.deltas, followed_bind.deltas)
     with pytest.raises(ValueError, match="start_pose"):
         solve_pose(sk, drawing, scale=0.0051, method="bind", graph=graph, start_pose=np.eye(3))
 
 
-def test_a_pose_solved_through_another_view_is_turned_into_this_one(knight):
-    """``pose_seen_here``: a pose solved by a session seeing the rig from the front, brought
-    into a session looking through a camera turned 30 degrees, puts every bone along the
-    same world direction; another rig's pose (other bones) gives None."""
+def test_a_pose_is_carried_over_as_the_same_keyed_local_rotations(knight):
+    """``pose_seen_here``: a pose solved by a session looking through one camera, brought into
+    a session looking through another, or into the same rig turned 90 degrees by its object
+    animation, keeps every bone's keyed local rotation; a skeleton with other bones (another
+    rig's) gives None."""
+    import bpy
     from gesture3d_addon.blender.session import CharacterSession
-    from gesture3d_addon.core.kinematics import forward_kinematics
+    from gesture3d_addon.core.kinematics import local_pose, propagate_deltas
     from gesture3d_addon.core.rotations import axis_angle_to_matrix
-    arm, front = knight
-    a = np.radians(30.0)
-    turned_view = axis_angle_to_matrix(np.array([0.0, 0.0, a])) @ axis_angle_to_matrix(np.array([0.2, 0.0, 0.0]))
-    turned = CharacterSession(arm, view_from_world=turned_view)
+    arm, _ = knight
+
+    def camera_view(yaw_deg, pitch_deg):
+        return (axis_angle_to_matrix(np.array([np.radians(pitch_deg), 0.0, 0.0]))
+                @ axis_angle_to_matrix(np.array([0.0, 0.0, np.radians(yaw_deg)])))
+
+    def same_local_pose(sk_a, d_a, sk_b, d_b):
+        qa, _ = local_pose(sk_a, d_a)
+        qb, _ = local_pose(sk_b, d_b)
+        return np.max(1.0 - np.abs(np.sum(qa * qb, axis=1))) < 1e-9
+
+    one = CharacterSession(arm, view_from_world=camera_view(30.0, 8.0))
+    other = CharacterSession(arm, view_from_world=camera_view(-45.0, -5.0))
+    sk = one.skeleton
     rng = np.random.default_rng(5)
-    sk = front.skeleton
-    deltas = np.stack([axis_angle_to_matrix(rng.normal(size=3) * 0.4) for _ in range(sk.n_bones)])
-    pose = front.solve(read_svg(FIGURE_SVG), scale=0.0051, method="bind")
-    pose.deltas = deltas
-    here = turned.pose_seen_here(pose, None)
-    h0, t0 = forward_kinematics(sk, deltas, np.zeros(3))
-    h1, t1 = forward_kinematics(turned.skeleton, here, np.zeros(3))
-    world_front = (t0 - h0)                                   # the Front view is the world
-    world_turned = (t1 - h1) @ turned_view                    # view -> world: Vᵀ x, row-wise x V
-    assert np.allclose(world_front, world_turned, atol=1e-9)
-    assert not np.allclose(here, deltas, atol=1e-3)
-    pose.deltas = deltas[:-1]
-    assert turned.pose_seen_here(pose, None) is None
+    pose = one.solve(read_svg(FIGURE_SVG), scale=0.0051, method="bind")
+    pose.deltas = propagate_deltas(sk, np.stack([axis_angle_to_matrix(rng.normal(size=3) * 0.4)
+                                                 for _ in range(sk.n_bones)]))
+    here = other.pose_seen_here(pose, sk)
+    assert not np.allclose(here, pose.deltas, atol=1e-3)
+    assert same_local_pose(sk, pose.deltas, other.skeleton, here)
+    # the rig turned by object animation between the two drawings: the session rebuilds
+    arm.rotation_mode = "XYZ"
+    arm.rotation_euler = (0.0, 0.0, 0.0)
+    arm.keyframe_insert("rotation_euler", frame=1)
+    arm.rotation_euler = (0.0, 0.0, np.radians(90.0))
+    arm.keyframe_insert("rotation_euler", frame=5)
+    bpy.context.scene.frame_set(1)
+    turning = CharacterSession(arm)
+    before_sk = turning.skeleton
+    before = turning.pose_seen_here(pose, sk)
+    bpy.context.scene.frame_set(5)
+    turning._follow(None)
+    assert turning.skeleton is not before_sk
+    pose.deltas = before
+    after = turning.pose_seen_here(pose, before_sk)
+    assert same_local_pose(before_sk, before, turning.skeleton, after)
+    assert not np.allclose(after, before, atol=1e-3)
+    # another rig's bones (here: the same bones in another order): nothing to carry over
+    import dataclasses
+    shuffled = dataclasses.replace(turning.skeleton, bone_names=list(reversed(turning.skeleton.bone_names)))
+    assert turning.pose_seen_here(pose, shuffled) is None
+
+
+def test_a_pose_over_the_same_view_is_carried_over_to_the_bit(knight):
+    """The rig seen as before (one session, or another with the same view): the deltas come
+    back exactly, not turned by a rotation times its transpose (the fit is sensitive to the
+    last digits)."""
+    from gesture3d_addon.blender.session import CharacterSession
+    from gesture3d_addon.core.kinematics import deltas_for_skeleton
+    from gesture3d_addon.core.rotations import axis_angle_to_matrix
+    arm, session = knight
+    sk = session.skeleton
+    rng = np.random.default_rng(9)
+    deltas = np.stack([axis_angle_to_matrix(rng.normal(size=3)) for _ in range(sk.n_bones)])
+    assert np.array_equal(deltas_for_skeleton(deltas, sk, sk), deltas)
+    again = CharacterSession(arm).skeleton
+    assert again is not sk and np.array_equal(deltas_for_skeleton(deltas, sk, again), deltas)
+    with pytest.raises(ValueError, match="shape|\\(.*3, 3\\)"):
+        deltas_for_skeleton(deltas[:-1], sk, again)

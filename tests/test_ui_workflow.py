@@ -837,9 +837,11 @@ def test_a_session_poses_in_its_own_scene(knight):
 @pytest.mark.parametrize("follow", [True, False])
 def test_storyboard_starts_each_fit_from_the_pose_before(knight, monkeypatch, follow):
     """Start from Previous Pose (on by default): each drawing after the first is solved with
-    the drawing before's result and view as a start; a drawing that fails leaves the last
-    posed one as the next one's start. Off: each drawing is solved alone."""
+    the last posed drawing's result and the skeleton it was solved over (its own camera
+    view: the camera turns between the drawings) as a start; a drawing that fails leaves
+    the last posed one as the next one's start. Off: each drawing is solved alone."""
     assert bpy.context.scene.gesture3d.follow_previous
+    _turning_camera(30.0, frames=(1, 13))
     make_gp(knight, frames=(1, 5, 9, 13), empty_frames=(9,))
     bpy.context.scene.gesture3d.follow_previous = follow
     real = CharacterSession.solve
@@ -847,18 +849,22 @@ def test_storyboard_starts_each_fit_from_the_pose_before(knight, monkeypatch, fo
 
     def solve(self, drawing, **kw):
         result = real(self, drawing, **kw)
-        calls.append((kw.get("frame"), kw.get("previous"), result))
+        calls.append((kw.get("frame"), kw.get("previous"), result, self.skeleton))
         return result
 
     monkeypatch.setattr(CharacterSession, "solve", solve)
     assert bpy.ops.gesture3d.pose_all_frames() == {"FINISHED"}
-    frames = [f for f, _, _ in calls]
+    frames = [c[0] for c in calls]
     assert frames == [1, 5, 13]                 # frame 9's drawing is empty: not solved
-    previous = {f: p for f, p, _ in calls}
-    results = {f: r for f, _, r in calls}
+    previous = {c[0]: c[1] for c in calls}
+    results = {c[0]: c[2] for c in calls}
+    skeletons = {c[0]: c[3] for c in calls}
+    # each drawing seen through the camera of its own frame: three skeletons, three views
+    views = [skeletons[f].view_from_armature[:3, :3] for f in frames]
+    assert not np.allclose(views[0], views[1], atol=1e-3) and not np.allclose(views[1], views[2], atol=1e-3)
     assert previous[1] is None
     if follow:
-        assert previous[5][0] is results[1] and previous[13][0] is results[5]
-        assert np.allclose(previous[5][1], np.eye(3))        # the Front view: no scene camera
+        assert previous[5][0] is results[1] and previous[5][1] is skeletons[1]
+        assert previous[13][0] is results[5] and previous[13][1] is skeletons[5]
     else:
         assert previous[5] is None and previous[13] is None

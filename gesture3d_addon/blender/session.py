@@ -6,6 +6,7 @@ import bpy
 import numpy as np
 
 from ..core.drawing import Drawing
+from ..core.kinematics import deltas_for_skeleton
 from ..core.pipeline import DEFAULT_METHOD, solve_pose
 from ..core.result_json import result_dict
 from ..core.skeleton import build_joint_graph
@@ -63,25 +64,22 @@ class CharacterSession:
         """Solve a pose without touching the scene (the rig's rotation limits honoured), for
         the rig where it stands at ``frame`` (None: the current frame); pass the frame it will
         be applied at. Returns a core PoseResult; ``n_alternatives`` ranked alternatives are
-        lifted too. ``previous``: ``(PoseResult, view_from_world (3, 3) or None)`` of the
-        drawing before (a storyboard's), whose pose the fit also starts from."""
+        lifted too. ``previous``: ``(PoseResult, Skeleton it was solved over)`` of the last
+        drawing posed before this one (a storyboard's), whose pose the fit also starts from."""
         self._follow(frame)
         start_pose = None if previous is None else self.pose_seen_here(*previous)
         return solve_pose(self.skeleton, drawing, scale=scale, method=method, graph=self.graph, anchor=anchor,
                           limits=self.limits, n_alternatives=n_alternatives, start_pose=start_pose)
 
-    def pose_seen_here(self, result, view_from_world=None) -> np.ndarray:
-        """``(B, 3, 3)``: the bone deltas of ``result``, solved in the view ``view_from_world``
-        ((3, 3), None: the Front view), in this session's view: ``V Vₚᵀ δ Vₚ Vᵀ`` (a delta is
-        a rotation of the view frame: ``δ_view = V δ_world Vᵀ``). None when ``result`` has
-        other bones (another rig's)."""
-        deltas = np.asarray(result.deltas, float)
-        if deltas.shape != (self.skeleton.n_bones, 3, 3):
+    def pose_seen_here(self, result, skeleton) -> np.ndarray | None:
+        """``(B, 3, 3)``: the bone deltas of ``result``, solved over ``skeleton`` (this rig
+        seen through another camera view, or where object animation had it), as this
+        session's skeleton has them: the same keyed local rotations
+        (``kinematics.deltas_for_skeleton``). None when ``skeleton`` has other bones (another
+        rig's)."""
+        if list(skeleton.bone_names) != list(self.skeleton.bone_names):
             return None
-        here = np.eye(3) if self._view is None else np.asarray(self._view, float)
-        there = np.eye(3) if view_from_world is None else np.asarray(view_from_world, float)
-        turn = here @ there.T
-        return turn @ deltas @ turn.T
+        return deltas_for_skeleton(result.deltas, skeleton, self.skeleton)
 
     def apply(self, result, frame: int | None = 1, keyframe: bool = True) -> dict:
         """Write ``result`` onto the armature (keyed at ``frame``) and return the

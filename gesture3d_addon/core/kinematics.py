@@ -101,6 +101,25 @@ def _split_view_from_armature(skeleton):
     return lin / scale, scale
 
 
+def deltas_for_skeleton(deltas: np.ndarray, source, target) -> np.ndarray:
+    """``(B, 3, 3)``: the pose ``deltas (B, 3, 3)``, view-frame deltas over the skeleton
+    ``source``, as deltas over ``target``, the same rig read through another view (a camera
+    that moved) or placed otherwise (object animation that turned it): the same pose in the
+    armature's own frame, so the same keyed local rotations. With ``R`` each skeleton's
+    view-from-armature rotation, ``δ_target = R_t R_sᵀ δ R_s R_tᵀ`` (a delta turns the view
+    frame: ``δ_view = R δ_armature Rᵀ``). The two must have the same bones."""
+    if list(source.bone_names) != list(target.bone_names):
+        raise ValueError("deltas_for_skeleton: the two skeletons have different bones")
+    deltas = np.asarray(deltas, float)
+    if deltas.shape != (target.n_bones, 3, 3):
+        raise ValueError(f"deltas_for_skeleton: deltas must be ({target.n_bones}, 3, 3), not {deltas.shape}")
+    r_target, r_source = _split_view_from_armature(target)[0], _split_view_from_armature(source)[0]
+    if np.array_equal(r_target, r_source):
+        return deltas.copy()          # the same view of the rig: the very same deltas
+    turn = r_target @ r_source.T
+    return turn @ deltas @ turn.T
+
+
 def local_pose(skeleton, deltas: np.ndarray, root_translation=None):
     """Blender pose-bone values for a pose: ``(quats (B, 4) (w, x, y, z), root_locations
     (B, 3))``.

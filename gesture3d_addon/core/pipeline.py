@@ -219,9 +219,8 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         3D (``PoseResult.alternatives``; left/right and depth flips a user may prefer)
     start_pose : ``(B, 3, 3)`` deltas of a pose the fit also starts from (centred on the
         drawing: ``fitting.pose_start``), or None. A storyboard passes its previous
-        drawing's pose: consecutive drawings are often near, and the pose from the
-        drawing before is a better start than the bind pose where the drawing alone is
-        ambiguous. Only the default method uses it.
+        drawing's pose: consecutive drawings are often near (five clip sequences: 31 -> 34
+        of 40 drawings pass, docs/FIT_NOTES.md). Only the default method uses it.
     """
     if method not in METHODS:
         raise Gesture3DInputError(f"Unknown method '{method}': use one of {', '.join(METHODS)}.")

@@ -52,8 +52,8 @@ def method(settings) -> str:
 
 def solve(session, settings, drawing, scale, anchor, frame=None, previous=None):
     """``session.solve`` with the panel's method and number of alternatives, for the rig where
-    it stands at ``frame`` (None: the current frame); ``previous``: the drawing before's
-    ``(result, view)``, a start of the fit."""
+    it stands at ``frame`` (None: the current frame); ``previous``: the last drawing posed
+    before's ``(result, skeleton)``, a start of the fit."""
     try:
         return session.solve(drawing, scale=scale, method=method(settings), anchor=anchor,
                              n_alternatives=int(settings.alternatives), frame=frame, previous=previous)

@@ -73,8 +73,8 @@ class Gesture3DSettings(bpy.types.PropertyGroup):
     frame_step: IntProperty(name="Step", default=1, min=1, description="Frames between SVG drawings")
     follow_previous: BoolProperty(
         name="Start from Previous Pose", default=True,
-        description="Each drawing's fit also starts from the pose of the drawing before it "
-                    "(consecutive drawings are often near: fewer flips between frames)")
+        description="Each drawing's fit also starts from the pose of the last drawing posed before it "
+                    "(consecutive drawings are often near)")
     # Set once from the add-on preferences for a new scene.
     initialized: BoolProperty(default=False, options={"HIDDEN"})
 

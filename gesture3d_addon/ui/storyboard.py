@@ -33,8 +33,8 @@ class StoryboardJob:
 
     items : list of ``(label, frame)``; ``done`` : frames keyed; ``failed`` : ``(frame,
     message)`` of drawings that could not be posed (reported, the others still posed);
-    ``previous`` : ``(PoseResult, view)`` of the drawing posed last, whose pose the next
-    drawing's fit also starts from (``settings.follow_previous``);
+    ``previous`` : ``(PoseResult, Skeleton it was solved over)`` of the drawing posed last,
+    whose pose the next drawing's fit also starts from (``settings.follow_previous``);
     ``stopped`` : ``(frame, message)`` when the run could not go on (the armature deleted,
     renamed or put in Edit Mode meanwhile, the Grease Pencil object deleted, an internal
     error), else None: the keys already made are kept.
@@ -76,7 +76,7 @@ class StoryboardJob:
         self.warned: list[tuple[int, str]] = []    # posed, but a rig constraint moved the keyed pose
         self.undrawn: list[tuple[int, list]] = []  # posed, limbs with no strokes left at the bind bend
         self.stopped: tuple[int, str] | None = None
-        self.previous = None    # (result, view) of the last drawing posed: the next one's start
+        self.previous = None    # (result, skeleton) of the last drawing posed: the next one's start
         self.started = time.perf_counter()
 
     @property
@@ -135,7 +135,7 @@ class StoryboardJob:
             self.failed.append((frame, str(exc)))
         else:
             self.done.append(frame)
-            self.previous = (result, view)
+            self.previous = (result, session.skeleton)
             if result.undrawn_bones:
                 self.undrawn.append((frame, list(result.undrawn_bones)))
             warning = session.constraint_warning()
