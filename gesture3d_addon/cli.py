@@ -61,8 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--frame-step", type=int, default=1)
     batch.add_argument("--json-dir", default=None, help="write DIR/<drawing stem>.json per drawing")
     batch.add_argument("--independent", action="store_true",
-                       help="pose each drawing on its own (default: each drawing's fit also starts "
-                            "from the pose of the drawing before it)")
+                       help="pose each drawing on its own, as 'pose' would (default: the drawings are one "
+                            "storyboard: each fit also starts from the pose before it, and at --scale auto "
+                            "they share one scale found from them all)")
     return parser
 
 
@@ -133,7 +134,7 @@ def _bone_list(text):
 
 def run(argv) -> int:
     """Run the command line on ``argv`` (without the program name); returns the exit code."""
-    from .core.pipeline import DEFAULT_METHOD, check_scale
+    from .core.pipeline import DEFAULT_METHOD, check_scale, note_sequence_scale, sequence_scales
     from .core.result_json import write_json_atomic
     from .core.svg_reader import read_svg
 
@@ -157,10 +158,19 @@ def run(argv) -> int:
 
     from .blender.session import CharacterSession     # imports bpy
     session = CharacterSession.load(args.character, armature=args.armature, bones=_bone_list(args.bones))
+    sequence = args.command == "batch" and not args.independent
+    scales, probes = [scale] * len(drawings), [None] * len(drawings)
+    if sequence and scale is None and method == DEFAULT_METHOD and len(drawings) > 1:
+        # drawings of one storyboard at one size: one scale found from them all (one at
+        # another size finds its own)
+        _, scales, found = sequence_scales(session.skeleton, drawings, session.graph)
+        probes = found or probes
     results, previous = [], None
-    for d, f in zip(drawings, frames):
-        results.append(session.solve(d, scale=scale, method=method, frame=f, previous=previous))
-        if args.command == "batch" and not args.independent:
+    for d, f, s, probe in zip(drawings, frames, scales, probes):
+        results.append(session.solve(d, scale=s, method=method, frame=f, previous=previous))
+        if s is not None and scale is None:
+            note_sequence_scale(results[-1], probe)
+        if sequence:
             # a storyboard's drawings in order: this pose is one more start of the next fit
             previous = (results[-1], session.skeleton)
     # Every solve succeeded: now write into the scene, then the files.
@@ -191,7 +201,13 @@ def run(argv) -> int:
         staged.discard()
     for p, d, f, r in zip(paths, dicts, frames, results):
         label = " (bind baseline)" if d["energy"].get("method") == "bind" else ""
-        found = " found (auto)" if scale is None else ""   # to give as --scale to the next drawings
+        # to give as --scale to the next drawings
+        if scale is not None:
+            found = ""
+        elif "scale_shared_factor" in r.energy:
+            found = " found (auto, one for the batch)"
+        else:
+            found = " found (auto)"
         print(f"posed {d['armature']} from {os.path.basename(p)} at frame {f}{label}: "
               f"{len(d['posing_bones'])} bones, scale {r.scale:.4g}{found}, solve {d['timings_s']['total']:.2f} s"
               f"{r.undrawn_note()}")

@@ -45,7 +45,7 @@ SEQUENCES = {
     "knight_pickup": ("knight", "PickUp", range(2, 31, 4), -35.0, 2.0),
     "cesiumman_anim_0": ("cesiumman", "Anim_0", range(4, 47, 6), -20.0, 0.0),
 }
-MODES = ("independent", "previous")
+MODES = ("independent", "previous", "shared")
 CASES = ROOT / "out" / "sequences" / "cases"
 
 
@@ -67,21 +67,27 @@ def pose_sequence(name: str, mode: str, cases_dir: Path, scale_auto: bool = Fals
     files = sorted(cases_dir.glob(f"{name}_f*_clean.json"))
     if not files:
         raise SystemExit(f"no cases of {name} in {cases_dir}: run without --no-generate first")
-    session, rows, previous = None, [], None
+    session, rows, previous, shared = None, [], None, None
     for path in files:
         truth = json.loads(path.read_text())
         if session is None:
             session = CharacterSession.load(str((path.parent / truth["character"]).resolve()))
             parents = {b.name: (b.parent.name if b.parent else None) for b in session.armature.data.bones}
+        if mode == "shared" and shared is None:
+            from gesture3d_addon.core.pipeline import sequence_scales
+            shared = sequence_scales(session.skeleton, [read_svg(str(f.with_suffix(".svg"))) for f in files],
+                                     session.graph)[1]
         svg = path.with_suffix(".svg")
         t0 = time.perf_counter()
-        result = session.solve(read_svg(str(svg)), scale="auto" if scale_auto else truth["scale"], frame=1,
-                               previous=previous if mode == "previous" else None)
+        scale = shared[len(rows)] if mode == "shared" else ("auto" if scale_auto else truth["scale"])
+        result = session.solve(read_svg(str(svg)), scale=scale, frame=1,
+                               previous=previous if mode in ("previous", "shared") else None)
         data = session.apply(result, frame=1)
         wall = time.perf_counter() - t0
         previous = (result, session.skeleton)
         m = M.case_metrics(data["joints"], truth, parents, drawing_diagonal(read_svg_polylines(str(svg))))
         rows.append({"name": path.stem, "pck05": m["pck05"], "angle_mean": m["angle_mean"],
+                     "scale_factor": result.scale / truth["scale"],
                      "success": m["success"], "fit_energy": result.energy.get("fit"), "wall_s": wall})
         print(f"  {mode:11s} {path.stem:34s} PCK@0.05 {m['pck05']:.2f}  angle {m['angle_mean']:5.1f}  "
               f"success {int(m['success'])}  fit energy {result.energy.get('fit', float('nan')):.4f}  {wall:.1f} s",

@@ -405,3 +405,47 @@ def test_batch_starts_each_fit_from_the_pose_before(tmp_path, monkeypatch, indep
     assert cli.run(["pose", "--character", KNIGHT, "--drawing", FIGURE_SVG, "--method", "bind"]) == 0
     assert [c[0] for c in calls] == [None]
     bpy.ops.wm.read_factory_settings(use_empty=True)
+
+
+@pytest.mark.parametrize("independent", [False, True])
+def test_batch_at_auto_scale_finds_one_scale_for_the_drawings(tmp_path, monkeypatch, capsys, independent):
+    """``batch`` at ``--scale auto`` with the default method: each drawing is probed, and
+    all are solved at the median scale, but one probed more than 10% off (drawn at another
+    size) finds its own; the stdout lines say which. ``--independent``: no probes, each
+    drawing at ``auto`` on its own. (The probe and the solve are stand-ins: the scales
+    passed are what is tested.)"""
+    import bpy
+    from gesture3d_addon import cli
+    from gesture3d_addon.blender.session import CharacterSession
+    from gesture3d_addon.core import pipeline
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    probed = iter([0.0050, 0.0052, 0.0080])
+    monkeypatch.setattr(pipeline, "sequence_probe", lambda sk, d, g: (0.005, next(probed), 0.25))
+    real = CharacterSession.solve
+    scales = []
+
+    def solve(self, drawing, scale="auto", **kw):
+        scales.append(scale)
+        return real(self, drawing, scale=0.0051 if scale is None else scale, method="bind",
+                    **{k: v for k, v in kw.items() if k != "method"})
+
+    monkeypatch.setattr(CharacterSession, "solve", solve)
+    import shutil
+    drawings = [str(tmp_path / n) for n in ("a.svg", "b.svg", "c.svg")]
+    for d in drawings:
+        shutil.copy(FIGURE_SVG, d)
+    args = ["batch", "--character", KNIGHT, "--drawings", *drawings,
+            "--json-dir", str(tmp_path / "js")] + (["--independent"] if independent else [])
+    assert cli.run(args) == 0
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("posed ")]
+    assert len(lines) == 3
+    if independent:
+        assert scales == [None, None, None]
+        assert all("found (auto)" in line for line in lines)
+    else:
+        assert scales == [0.0052, 0.0052, None]          # the median of 5.0, 5.2 and 8.0
+        assert [("one for the batch" in line) for line in lines] == [True, True, False]
+        with open(tmp_path / "js" / "a.json") as f:
+            energy = json.load(f)["energy"]
+        assert energy["scale_shared_factor"] == pytest.approx(0.0052 / 0.005)
+    bpy.ops.wm.read_factory_settings(use_empty=True)

@@ -221,3 +221,42 @@ def test_a_pose_over_the_same_view_is_carried_over_to_the_bit(knight):
     assert again is not sk and np.array_equal(deltas_for_skeleton(deltas, sk, again), deltas)
     with pytest.raises(ValueError, match="shape|\\(.*3, 3\\)"):
         deltas_for_skeleton(deltas[:-1], sk, again)
+
+
+def test_shared_scales_take_the_median_and_leave_a_drawing_at_another_size_its_own():
+    """``shared_scales``: the median of the probed scales; a drawing probed more than
+    ``SEQUENCE_SCALE_SPREAD`` off it (a close-up) and one that could not be probed get None
+    (each finds its own)."""
+    from gesture3d_addon.core.pipeline import SEQUENCE_SCALE_SPREAD, shared_scales
+    probes = [(0.005, 0.0050, 1.0), (0.005, 0.0052, 1.0), None, (0.005, 0.0049, 1.0),
+              (0.003, 0.0031, 1.0), (0.005, 0.0051, 1.0)]
+    shared, scales = shared_scales(probes)
+    assert shared == pytest.approx(0.0050)          # the median of 5.0, 5.2, 4.9, 3.1, 5.1
+    assert scales == [shared, shared, None, shared, None, shared]
+    edge = shared * SEQUENCE_SCALE_SPREAD
+    assert shared_scales([(1, shared, 0), (1, shared, 0), (1, edge * 0.999, 0)])[1][2] == shared
+    assert shared_scales([None, None]) == (None, [None, None])
+
+
+def test_sequence_scales_of_knight_drawings_find_one_scale(knight):
+    """``sequence_scales`` on three benchmark drawings of the Knight made at one scale, and
+    the first of them drawn at 1.6 times the size: the shared scale is within 3% of the
+    drawings' own, the enlarged one is left to find its own, and each probe is recorded on
+    its result by ``note_sequence_scale``."""
+    import os
+    from conftest import ROOT
+    from gesture3d_addon.core.drawing import Drawing
+    from gesture3d_addon.core.pipeline import note_sequence_scale, sequence_scales
+    _, session = knight
+    drawings = [read_svg(os.path.join(ROOT, "benchmarks", "cases", f"knight_{c}_clean.svg"))
+                for c in ("hit_b_f006", "pickup_f012", "throw_f020")]
+    big = Drawing([np.asarray(s, float) * 1.6 for s in drawings[0].strokes], "enlarged")
+    shared, scales, probes = sequence_scales(session.skeleton, drawings + [big], session.graph)
+    assert abs(shared / 0.0051 - 1.0) < 0.03
+    assert scales[:3] == [shared] * 3 and scales[3] is None
+    assert abs(probes[3][1] * 1.6 / shared - 1.0) < 0.1
+    result = session.solve(drawings[1], scale=shared, method="bind")
+    total = result.timings["total"]
+    note_sequence_scale(result, probes[1])
+    assert result.energy["scale_shared_factor"] == pytest.approx(shared / probes[1][0])
+    assert result.timings["total"] == pytest.approx(total + probes[1][2])

@@ -840,10 +840,10 @@ def test_storyboard_starts_each_fit_from_the_pose_before(knight, monkeypatch, fo
     the last posed drawing's result and the skeleton it was solved over (its own camera
     view: the camera turns between the drawings) as a start; a drawing that fails leaves
     the last posed one as the next one's start. Off: each drawing is solved alone."""
-    assert bpy.context.scene.gesture3d.follow_previous
+    assert bpy.context.scene.gesture3d.sequence
     _turning_camera(30.0, frames=(1, 13))
     make_gp(knight, frames=(1, 5, 9, 13), empty_frames=(9,))
-    bpy.context.scene.gesture3d.follow_previous = follow
+    bpy.context.scene.gesture3d.sequence = follow
     real = CharacterSession.solve
     calls = []
 
@@ -868,3 +868,39 @@ def test_storyboard_starts_each_fit_from_the_pose_before(knight, monkeypatch, fo
         assert previous[13][0] is results[5] and previous[13][1] is skeletons[5]
     else:
         assert previous[5] is None and previous[13] is None
+
+
+@pytest.mark.parametrize("sequence", [True, False])
+def test_svg_storyboard_at_auto_scale_finds_one_scale(knight, tmp_path, monkeypatch, sequence):
+    """An SVG storyboard at Auto Scale with the default method, One Sequence on: a timer
+    step probes each drawing, then each is posed at the median scale, but one probed more
+    than 10% off finds its own; the progress counts both phases and the report gives the
+    scale. Off: no probes, each drawing at Auto Scale on its own. (The probe and the solve
+    are stand-ins: the scales passed are what is tested.)"""
+    from gesture3d_addon.core import pipeline
+    from gesture3d_addon.core.pipeline import DEFAULT_METHOD
+    _write_svgs(tmp_path, ["a.svg", "b.svg", "c.svg"])
+    s = bpy.context.scene.gesture3d
+    s.source, s.svg_folder, s.auto_scale, s.method, s.sequence = "SVG", str(tmp_path), True, DEFAULT_METHOD, sequence
+    probed = iter([0.0200, 0.0300, 0.0210])
+    monkeypatch.setattr(pipeline, "sequence_probe", lambda sk, d, g: (0.02, next(probed), 0.1))
+    real = CharacterSession.solve
+    scales = []
+
+    def solve(self, drawing, scale="auto", **kw):
+        scales.append(scale)
+        return real(self, drawing, scale=0.02 if scale == "auto" else scale, method="bind",
+                    **{k: v for k, v in kw.items() if k != "method"})
+
+    monkeypatch.setattr(CharacterSession, "solve", solve)
+    job = StoryboardJob(bpy.context, s)
+    assert job.steps == (6 if sequence else 3)
+    while job.step():
+        assert job.steps_done <= job.steps
+    assert job.steps_done == job.steps and job.done == [1, 2, 3]
+    level, msg = job.summary()
+    if sequence:
+        assert scales == [0.021, "auto", 0.021]          # the median of 0.020, 0.030, 0.021
+        assert "scale 0.021 found by Auto Scale for the drawings (1 drawn at another size" in msg, msg
+    else:
+        assert scales == ["auto"] * 3 and "found by Auto Scale" not in msg

@@ -86,6 +86,11 @@ AUTO_SCALE_REFINE = True
 AUTO_SCALE_REFINE_MIN = 0.01
 #: A given scale may differ from the drawing/character size ratio by at most this factor.
 MAX_SCALE_MISMATCH = 5.0
+#: ``sequence_scales``: a drawing whose probed scale is more than this factor off the
+#: storyboard's (the median) is drawn at another size (a close-up) and finds its own; on
+#: the five clip sequences of scripts/dev_sequence_eval.py the probes lie within 0.96-1.05
+#: of their median
+SEQUENCE_SCALE_SPREAD = 1.1
 
 
 @dataclass
@@ -159,6 +164,61 @@ def estimate_scale(drawing: Drawing, graph: JointGraph, skeleton: Skeleton) -> f
         raise Gesture3DInputError(
             f"The drawing {drawing.source} has no extent: draw the whole figure.")
     return c_size / d_size
+
+
+def sequence_probe(skeleton: Skeleton, drawing: Drawing, graph: JointGraph):
+    """``(box estimate, probed scale, seconds)`` of one storyboard drawing, for
+    :func:`shared_scales` (``fitting.scale.probe_scale`` from the box estimate)."""
+    from .fitting.scale import probe_scale
+    t = time.perf_counter()
+    s_box = estimate_scale(drawing, graph, skeleton)
+    return s_box, probe_scale(skeleton, graph, drawing, s_box)[0], time.perf_counter() - t
+
+
+def shared_scales(probes):
+    """``(shared, scales)`` from the drawings' :func:`sequence_probe` (None for a drawing
+    that could not be probed): ``shared`` the median of the probed scales, ``scales[i]``
+    ``shared`` for a drawing whose probe lies within ``SEQUENCE_SCALE_SPREAD`` of it and None
+    for one drawn at another size or not probed (it is solved at ``'auto'`` on its own)."""
+    probed = [p[1] for p in probes if p is not None]
+    if not probed:
+        return None, [None] * len(probes)
+    shared = float(np.median(probed))
+    return shared, [shared if p is not None and abs(np.log(p[1] / shared)) <= np.log(SEQUENCE_SCALE_SPREAD)
+                    else None for p in probes]
+
+
+def sequence_scales(skeleton: Skeleton, drawings, graph: JointGraph | None = None):
+    """One scale for a storyboard's drawings made at one size, for ``scale='auto'`` with the
+    default method: ``(shared, scales, probes)`` (:func:`sequence_probe` of each drawing,
+    :func:`shared_scales`). One drawing's probe is a few percent off, a different few for
+    each pose; the median of a storyboard's is closer, and one solve at it replaces the
+    probe, solve, refine and second solve of ``auto`` per drawing: on five clip sequences
+    35 of 40 drawings pass against 34 posed at their own scale (README, *Storyboards*).
+    A skeleton without mesh triangles (nothing to probe) gets None for every drawing and
+    no probes."""
+    graph = graph if graph is not None else build_joint_graph(skeleton)
+    drawings = list(drawings)
+    if not len(skeleton.triangles) or not drawings:
+        return None, [None] * len(drawings), []
+    probes = [sequence_probe(skeleton, d, graph) for d in drawings]
+    shared, scales = shared_scales(probes)
+    return shared, scales, probes
+
+
+def note_sequence_scale(result: PoseResult, probe) -> PoseResult:
+    """Record on ``result`` (solved at a :func:`sequence_scales` scale) its drawing's
+    ``probe`` ``(box estimate, probed scale, seconds)``: the energies' ``scale_box``,
+    ``scale_probe_factor`` and ``scale_shared_factor`` (the scale used over the box), the
+    probe's seconds in ``timings['scale_probe']`` and ``timings['total']``."""
+    s_box, s_probe, seconds = probe
+    for r in [result, *result.alternatives]:
+        r.energy["scale_box"] = float(s_box)
+        r.energy["scale_probe_factor"] = float(s_probe / s_box)
+        r.energy["scale_shared_factor"] = float(r.scale / s_box)
+        r.timings["scale_probe"] = float(seconds)
+        r.timings["total"] = r.timings.get("total", 0.0) + float(seconds)
+    return result
 
 
 def check_scale(scale) -> float | None:

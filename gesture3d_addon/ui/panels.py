@@ -86,7 +86,7 @@ class GESTURE3D_PT_storyboard(_SidebarPanel, bpy.types.Panel):
             row.prop(s, "frame_step")
         else:
             layout.label(text="Every keyframe of the layer, on its frame")
-        layout.prop(s, "follow_previous")
+        layout.prop(s, "sequence")
         layout.operator("gesture3d.pose_all_frames", icon="RENDER_ANIMATION")
 
 

@@ -71,10 +71,11 @@ class Gesture3DSettings(bpy.types.PropertyGroup):
                                description="Folder of SVG drawings, posed in name order")
     start_frame: IntProperty(name="Start", default=1, description="Frame of the first SVG drawing")
     frame_step: IntProperty(name="Step", default=1, min=1, description="Frames between SVG drawings")
-    follow_previous: BoolProperty(
-        name="Start from Previous Pose", default=True,
-        description="Each drawing's fit also starts from the pose of the last drawing posed before it "
-                    "(consecutive drawings are often near)")
+    sequence: BoolProperty(
+        name="One Sequence", default=True,
+        description="The drawings are one storyboard, in order: each fit also starts from the pose of "
+                    "the last drawing posed before it, and with Auto Scale the SVG drawings share one "
+                    "scale found from them all (a drawing at another size finds its own)")
     # Set once from the add-on preferences for a new scene.
     initialized: BoolProperty(default=False, options={"HIDDEN"})
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..core.errors import Gesture3DInputError
 from . import state
-from .operators import require_armature, require_grease_pencil, settings_drawing, solve
+from .operators import method, require_armature, require_grease_pencil, settings_drawing, solve
 
 
 def _view_key(view) -> bytes:
@@ -34,7 +34,7 @@ class StoryboardJob:
     items : list of ``(label, frame)``; ``done`` : frames keyed; ``failed`` : ``(frame,
     message)`` of drawings that could not be posed (reported, the others still posed);
     ``previous`` : ``(PoseResult, Skeleton it was solved over)`` of the drawing posed last,
-    whose pose the next drawing's fit also starts from (``settings.follow_previous``);
+    whose pose the next drawing's fit also starts from (``settings.sequence``);
     ``stopped`` : ``(frame, message)`` when the run could not go on (the armature deleted,
     renamed or put in Edit Mode meanwhile, the Grease Pencil object deleted, an internal
     error), else None: the keys already made are kept.
@@ -77,11 +77,46 @@ class StoryboardJob:
         self.undrawn: list[tuple[int, list]] = []  # posed, limbs with no strokes left at the bind bend
         self.stopped: tuple[int, str] | None = None
         self.previous = None    # (result, skeleton) of the last drawing posed: the next one's start
+        # SVG drawings at Auto Scale, one sequence: each probed first (one timer step each),
+        # then all posed at the median (pipeline.sequence_scales)
+        self.to_probe = list(range(len(self.items))) if self._shares_scale() else []
+        self.probes: list = [None] * len(self.items)
+        self.scales: list | None = None          # per drawing: the shared scale, or None (its own)
+        self.shared_scale: float | None = None
         self.started = time.perf_counter()
+
+    def _shares_scale(self) -> bool:
+        from ..core.pipeline import DEFAULT_METHOD
+        s = self.settings
+        return (s.source == "SVG" and s.auto_scale and s.sequence and len(self.items) > 1
+                and method(s) == DEFAULT_METHOD and bool(len(self.session.skeleton.triangles)))
 
     @property
     def total(self) -> int:
         return len(self.items)
+
+    @property
+    def steps(self) -> int:
+        """Timer steps of the whole run: a probe per drawing when they share a scale, then a
+        pose per drawing."""
+        return self.total + (self.total if self.scales is not None or self.to_probe else 0)
+
+    @property
+    def steps_done(self) -> int:
+        return (self.total - len(self.to_probe) if self.scales is not None or self.to_probe else 0) + self.index
+
+    def _probe_next(self) -> None:
+        """Probe the next drawing's scale; after the last, the shared scale. A drawing that
+        cannot be read is left to fail (and be reported) when it is posed."""
+        from ..core.pipeline import sequence_probe, shared_scales
+        from ..core.svg_reader import read_svg
+        i = self.to_probe.pop(0)
+        try:
+            self.probes[i] = sequence_probe(self.session.skeleton, read_svg(self.items[i][0]), self.session.graph)
+        except Gesture3DInputError:
+            self.probes[i] = None
+        if not self.to_probe:
+            self.shared_scale, self.scales = shared_scales(self.probes)
 
     @property
     def finished(self) -> bool:
@@ -103,11 +138,17 @@ class StoryboardJob:
         return session
 
     def step(self) -> bool:
-        """Pose the next drawing; True while drawings remain."""
+        """Probe the next drawing's scale (SVG at Auto Scale, one sequence) or pose the next
+        drawing; True while steps remain."""
         from ..blender.session import scene_at_frame
+        from ..core.pipeline import note_sequence_scale
         if self.finished:
             return False
+        if self.to_probe:
+            self._probe_next()
+            return True
         label, frame = self.items[self.index]
+        shared = None if self.scales is None else self.scales[self.index]
         self.index += 1
         try:
             # the run gives the event loop a turn between drawings: the rig may be gone
@@ -128,8 +169,11 @@ class StoryboardJob:
                 drawing, scale, anchor, view = settings_drawing(
                     self.scene, self.settings, frame, svg_path=label if self.settings.source == "SVG" else None)
                 session = self._session_for(view, arm)
-                previous = self.previous if self.settings.follow_previous else None
-                result = solve(session, self.settings, drawing, scale, anchor, frame, previous)
+                previous = self.previous if self.settings.sequence else None
+                result = solve(session, self.settings, drawing, scale if shared is None else shared,
+                               anchor, frame, previous)
+                if shared is not None:
+                    note_sequence_scale(result, self.probes[self.index - 1])
                 session.apply(result, frame=frame)
         except Gesture3DInputError as exc:
             self.failed.append((frame, str(exc)))
@@ -154,12 +198,23 @@ class StoryboardJob:
             return "STEP" if (step or self.step)() else "DONE"
         return "PASS"
 
+    def header(self) -> str:
+        """The viewport header while the run goes on."""
+        if self.to_probe:
+            return (f"Gesture3D: finding the storyboard's scale, {self.total - len(self.to_probe)} of "
+                    f"{self.total} drawings — Esc to stop")
+        return f"Gesture3D: posed {self.index} of {self.total} drawings — Esc to stop"
+
     def summary(self, cancelled=False) -> tuple[str, str]:
         """``(level, message)`` for the operator's report."""
         secs = time.perf_counter() - self.started
         frames = ", ".join(str(f) for f in self.done[:12]) + (" ..." if len(self.done) > 12 else "")
         msg = (f"Posed '{self.armature_name}' on {len(self.done)} of {self.total} frames"
                f"{' (' + frames + ')' if self.done else ''} in {secs:.1f} s")
+        if self.shared_scale is not None and self.done:
+            own = sum(s is None for s in self.scales)
+            msg += (f"; scale {self.shared_scale:.4g} found by Auto Scale for the drawings"
+                    + (f" ({own} drawn at another size found their own)" if own else ""))
         if cancelled:
             msg = "Cancelled: " + msg + "; the keys already made are kept"
         if self.stopped:
@@ -215,7 +270,7 @@ class GESTURE3D_OT_pose_all_frames(bpy.types.Operator):
         except Gesture3DInputError as exc:
             self.report({"ERROR"}, str(exc))
             return False
-        context.window_manager.progress_begin(0, self._job.total)
+        context.window_manager.progress_begin(0, self._job.steps)
         return True
 
     def _finish(self, context, cancelled=False):
@@ -238,7 +293,7 @@ class GESTURE3D_OT_pose_all_frames(bpy.types.Operator):
             return {"CANCELLED"}
         job = self._job
         while guarded_step(job):
-            context.window_manager.progress_update(job.index)
+            context.window_manager.progress_update(job.steps_done)
         return self._finish(context)
 
     def invoke(self, context, event):
@@ -262,9 +317,9 @@ class GESTURE3D_OT_pose_all_frames(bpy.types.Operator):
             return self._finish(context, cancelled=True)
         if action == "PASS":
             return {"PASS_THROUGH"}
-        context.window_manager.progress_update(job.index)
+        context.window_manager.progress_update(job.steps_done)
         if context.area is not None:
-            context.area.header_text_set(f"Gesture3D: posed {job.index} of {job.total} drawings — Esc to stop")
+            context.area.header_text_set(job.header())
         if action == "DONE":
             return self._finish(context)
         return {"RUNNING_MODAL"}
