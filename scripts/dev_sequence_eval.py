@@ -1,6 +1,9 @@
 """Storyboards: each drawing posed on its own against posed with the previous drawing's pose
-as one more start of the fit (``solve_pose(start_pose=)``; the storyboard's and ``batch``'s
-default).
+as one more start of the fit (``solve_pose(start_pose=)``), and at ``--scale auto`` against
+one scale for the sequence (``pipeline.sequence_scales``); both are the storyboard's and
+``batch``'s default. Modes: ``independent``, ``previous`` (at the cases' scale, or each
+drawing's own ``auto`` with ``--scale-auto``), ``shared`` (the sequence's one scale, with
+the previous pose as a start).
 
 The sequences are clip frames four to six apart of five characters' clips, drawn like the
 benchmark's clean cases (``make_benchmark.generate``) into ``out/sequences/cases``; each
@@ -22,6 +25,15 @@ the same (median per-drawing ratio 0.94). First measured with a scratch version 
 same start on knight_throw and mage_interact (13 -> 14 of 16), then checked on the other
 three, chosen after that (18 -> 20 of 24), then re-run with the committed code (these
 numbers: ``--sequences knight_throw,mage_interact`` and the other three, side by side).
+
+At ``--scale auto`` (``--no-generate --scale-auto``, and ``--modes shared``), the same 40:
+each drawing's own ``auto`` passes 25 (PCK@0.05 92.9%, mean angle 17.5 degrees), with the
+previous pose 30 (97.0%, 13.0), one scale for the sequence with the previous pose 35
+(98.1%, 11.0; the shared scales 0.99-1.008 of the truth; knight_throw 8, mage_interact 5,
+barbarian_use_item 8, knight_pickup 8, cesiumman_anim_0 6). Those runs shared the 2 cores
+four ways; knight_throw's 8 alone on the machine (another job's reviews running): each
+drawing's own ``auto`` 95 s in all (median 10.5 s a drawing), one scale 83 s (the 8
+probes 25 s, the 8 solves 57 s).
 """
 from __future__ import annotations
 
