@@ -235,7 +235,12 @@ def test_shared_scales_take_the_median_and_leave_a_drawing_at_another_size_its_o
     assert scales == [shared, shared, None, shared, None, shared]
     edge = shared * SEQUENCE_SCALE_SPREAD
     assert shared_scales([(1, shared, 0), (1, shared, 0), (1, edge * 0.999, 0)])[1][2] == shared
+    assert shared_scales([(1, shared, 0), (1, shared, 0), (1, shared / edge * shared * 0.999, 0)])[1][2] is None
     assert shared_scales([None, None]) == (None, [None, None])
+    # not one size: two drawings 20% apart (their median is neither's), half and half
+    assert shared_scales([(1, 1.0, 0), (1, 1.2, 0)]) == (None, [None, None])
+    assert shared_scales([(1, 1.0, 0), (1, 1.0, 0), (1, 1.18, 0), (1, 1.18, 0)])[0] is None
+    assert shared_scales([(1, 1.0, 0), (1, 1.04, 0)])[0] == pytest.approx(1.02)
 
 
 def test_sequence_scales_of_knight_drawings_find_one_scale(knight):

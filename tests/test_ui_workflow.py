@@ -836,7 +836,7 @@ def test_a_session_poses_in_its_own_scene(knight):
 
 @pytest.mark.parametrize("follow", [True, False])
 def test_storyboard_starts_each_fit_from_the_pose_before(knight, monkeypatch, follow):
-    """Start from Previous Pose (on by default): each drawing after the first is solved with
+    """One Sequence (on by default): each drawing after the first is solved with
     the last posed drawing's result and the skeleton it was solved over (its own camera
     view: the camera turns between the drawings) as a start; a drawing that fails leaves
     the last posed one as the next one's start. Off: each drawing is solved alone."""
@@ -901,6 +901,47 @@ def test_svg_storyboard_at_auto_scale_finds_one_scale(knight, tmp_path, monkeypa
     level, msg = job.summary()
     if sequence:
         assert scales == [0.021, "auto", 0.021]          # the median of 0.020, 0.030, 0.021
-        assert "scale 0.021 found by Auto Scale for the drawings (1 drawn at another size" in msg, msg
+        assert ("scale 0.021 found by Auto Scale for the drawings, now in Scale (1 drawn at another "
+                "size found their own)") in msg, msg
+        assert s.scale == pytest.approx(0.021)
     else:
         assert scales == ["auto"] * 3 and "found by Auto Scale" not in msg
+
+
+def test_svg_storyboard_probes_each_drawing_where_the_rig_stands_at_its_frame(knight, tmp_path, monkeypatch):
+    """The storyboard's probes see the rig as each drawing's solve will: at the drawing's
+    frame (object animation scales it 1 -> 2 over frames 1-3); an internal error while
+    probing stops the run at the drawing being probed."""
+    from gesture3d_addon.core import pipeline
+    from gesture3d_addon.core.pipeline import DEFAULT_METHOD
+    _write_svgs(tmp_path, ["a.svg", "b.svg", "c.svg"])
+    s = bpy.context.scene.gesture3d
+    s.source, s.svg_folder, s.auto_scale, s.method = "SVG", str(tmp_path), True, DEFAULT_METHOD
+    knight.scale = (1.0, 1.0, 1.0)
+    knight.keyframe_insert("scale", frame=1)
+    knight.scale = (2.0, 2.0, 2.0)
+    knight.keyframe_insert("scale", frame=3)
+    bpy.context.scene.frame_set(1)
+    heights = []
+
+    def probe(sk, drawing, graph):
+        heights.append(float(np.ptp(sk.vertices[:, 2])))
+        if len(heights) == 2 and fail:
+            raise RuntimeError("the probe broke")
+        return (0.02, 0.02, 0.0)
+
+    monkeypatch.setattr(pipeline, "sequence_probe", probe)
+    fail = False
+    job = StoryboardJob(bpy.context, s)
+    for _ in range(3):
+        job.step()
+    assert heights[1] == pytest.approx(1.5 * heights[0], rel=1e-3)
+    assert heights[2] == pytest.approx(2.0 * heights[0], rel=1e-3)
+    assert job.scales == [0.02] * 3
+    from gesture3d_addon.ui.storyboard import guarded_step
+    heights.clear()
+    fail = True
+    job = StoryboardJob(bpy.context, s)
+    while guarded_step(job):
+        pass
+    assert job.stopped[0] == 2 and "the probe broke" in job.stopped[1] and not job.done

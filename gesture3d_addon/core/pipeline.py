@@ -178,14 +178,23 @@ def sequence_probe(skeleton: Skeleton, drawing: Drawing, graph: JointGraph):
 def shared_scales(probes):
     """``(shared, scales)`` from the drawings' :func:`sequence_probe` (None for a drawing
     that could not be probed): ``shared`` the median of the probed scales, ``scales[i]``
-    ``shared`` for a drawing whose probe lies within ``SEQUENCE_SCALE_SPREAD`` of it and None
-    for one drawn at another size or not probed (it is solved at ``'auto'`` on its own)."""
-    probed = [p[1] for p in probes if p is not None]
-    if not probed:
-        return None, [None] * len(probes)
+    ``shared`` for a drawing probed within a factor ``SEQUENCE_SCALE_SPREAD`` of it either
+    way and None for one drawn at another size or not probed (it is solved at ``'auto'`` on
+    its own). The drawings share a scale only when more than half of the probed ones lie
+    within that factor of the median and of each other (one size): else ``(None, all
+    None)`` — two drawings probed 20% apart, or half wide shots and half close-ups, are not
+    one size, and their median is neither's."""
+    probed = np.array([p[1] for p in probes if p is not None], float)
+    none = (None, [None] * len(probes))
+    if not len(probed):
+        return none
     shared = float(np.median(probed))
-    return shared, [shared if p is not None and abs(np.log(p[1] / shared)) <= np.log(SEQUENCE_SCALE_SPREAD)
-                    else None for p in probes]
+    spread = np.log(SEQUENCE_SCALE_SPREAD)
+    inside = np.abs(np.log(probed / shared)) <= spread
+    if 2 * inside.sum() <= len(probed) or np.log(probed[inside].max() / probed[inside].min()) > spread:
+        return none
+    return shared, [shared if p is not None and abs(np.log(p[1] / shared)) <= spread else None
+                    for p in probes]
 
 
 def sequence_scales(skeleton: Skeleton, drawings, graph: JointGraph | None = None):
@@ -193,8 +202,9 @@ def sequence_scales(skeleton: Skeleton, drawings, graph: JointGraph | None = Non
     default method: ``(shared, scales, probes)`` (:func:`sequence_probe` of each drawing,
     :func:`shared_scales`). One drawing's probe is a few percent off, a different few for
     each pose; the median of a storyboard's is closer, and one solve at it replaces the
-    probe, solve, refine and second solve of ``auto`` per drawing: on five clip sequences
-    35 of 40 drawings pass against 34 posed at their own scale (README, *Storyboards*).
+    solve, refine and second solve of ``auto`` per drawing (each is still probed): on five
+    clip sequences 35 of 40 drawings pass, against 25 at each drawing's own ``auto`` and 34
+    at the true scale (README, *Storyboards*).
     A skeleton without mesh triangles (nothing to probe) gets None for every drawing and
     no probes."""
     graph = graph if graph is not None else build_joint_graph(skeleton)

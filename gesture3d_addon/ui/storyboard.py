@@ -83,6 +83,8 @@ class StoryboardJob:
         self.probes: list = [None] * len(self.items)
         self.scales: list | None = None          # per drawing: the shared scale, or None (its own)
         self.shared_scale: float | None = None
+        self.probing: int | None = None          # the drawing being probed
+        self.own_scale: list[int] = []           # frames posed at their own scale: another size
         self.started = time.perf_counter()
 
     def _shares_scale(self) -> bool:
@@ -111,10 +113,15 @@ class StoryboardJob:
         from ..core.pipeline import sequence_probe, shared_scales
         from ..core.svg_reader import read_svg
         i = self.to_probe.pop(0)
+        self.probing = i
+        path, frame = self.items[i]
         try:
-            self.probes[i] = sequence_probe(self.session.skeleton, read_svg(self.items[i][0]), self.session.graph)
+            drawing = read_svg(path)
+            self.session._follow(frame)        # the rig where it stands at the drawing's frame
+            self.probes[i] = sequence_probe(self.session.skeleton, drawing, self.session.graph)
         except Gesture3DInputError:
             self.probes[i] = None
+        self.probing = None
         if not self.to_probe:
             self.shared_scale, self.scales = shared_scales(self.probes)
 
@@ -123,8 +130,10 @@ class StoryboardJob:
         return self.index >= self.total or self.stopped is not None
 
     def stop(self, why: str) -> None:
-        """End the run at the drawing last taken, for ``why`` (the keys made are kept)."""
-        self.stopped = (self.items[max(self.index - 1, 0)][1], why)
+        """End the run at the drawing last taken (probed or posed), for ``why`` (the keys
+        made are kept)."""
+        i = self.probing if self.probing is not None else max(self.index - 1, 0)
+        self.stopped = (self.items[i][1], why)
 
     def _session_for(self, view, arm):
         """The character's session seen through ``view`` ((3, 3), None: the Front view),
@@ -148,7 +157,9 @@ class StoryboardJob:
             self._probe_next()
             return True
         label, frame = self.items[self.index]
-        shared = None if self.scales is None else self.scales[self.index]
+        # the shared scale while the settings it was found for hold (a modal run's panel can change)
+        shared = (None if self.scales is None or not self._shares_scale() else self.scales[self.index])
+        own = self.scales is not None and shared is None and self.probes[self.index] is not None
         self.index += 1
         try:
             # the run gives the event loop a turn between drawings: the rig may be gone
@@ -179,6 +190,10 @@ class StoryboardJob:
             self.failed.append((frame, str(exc)))
         else:
             self.done.append(frame)
+            if own:
+                self.own_scale.append(frame)
+            if shared is not None:
+                self.settings.scale = shared    # shown under Auto Scale: untick it to keep this one
             self.previous = (result, session.skeleton)
             if result.undrawn_bones:
                 self.undrawn.append((frame, list(result.undrawn_bones)))
@@ -211,10 +226,12 @@ class StoryboardJob:
         frames = ", ".join(str(f) for f in self.done[:12]) + (" ..." if len(self.done) > 12 else "")
         msg = (f"Posed '{self.armature_name}' on {len(self.done)} of {self.total} frames"
                f"{' (' + frames + ')' if self.done else ''} in {secs:.1f} s")
-        if self.shared_scale is not None and self.done:
-            own = sum(s is None for s in self.scales)
-            msg += (f"; scale {self.shared_scale:.4g} found by Auto Scale for the drawings"
+        if self.shared_scale is not None and len(self.done) > len(self.own_scale):
+            own = len(self.own_scale)
+            msg += (f"; scale {self.shared_scale:.4g} found by Auto Scale for the drawings, now in Scale"
                     + (f" ({own} drawn at another size found their own)" if own else ""))
+        elif cancelled and self.to_probe:
+            msg += " while finding the storyboard's scale"
         if cancelled:
             msg = "Cancelled: " + msg + "; the keys already made are kept"
         if self.stopped:
