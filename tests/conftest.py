@@ -132,3 +132,24 @@ def posed_skin_2d(sk, deltas, t, scale):
     model = skin_model_for(sk)
     R, T, _ = slot_transforms(model, sk, deltas, t)
     return project(skin(model, R, T), scale)
+
+
+def stand_in_probes_and_solves(monkeypatch, probed, box, auto_scale):
+    """Stand-ins for a storyboard's scale tests: ``pipeline.sequence_probe`` gives ``(box,
+    next of probed, 0.25 s)`` for each drawing in turn, and ``CharacterSession.solve``
+    records the scale it is asked for and solves with the bind baseline (at ``auto_scale``
+    where asked for ``auto``). Returns the list the scales asked for go to."""
+    from gesture3d_addon.blender.session import CharacterSession
+    from gesture3d_addon.core import pipeline
+    probed = iter(probed)
+    monkeypatch.setattr(pipeline, "sequence_probe", lambda sk, d, g: (box, next(probed), 0.25))
+    real = CharacterSession.solve
+    scales = []
+
+    def solve(self, drawing, scale="auto", **kw):
+        scales.append(scale)
+        return real(self, drawing, scale=auto_scale if scale in (None, "auto") else scale, method="bind",
+                    **{k: v for k, v in kw.items() if k != "method"})
+
+    monkeypatch.setattr(CharacterSession, "solve", solve)
+    return scales

@@ -415,22 +415,11 @@ def test_batch_at_auto_scale_finds_one_scale_for_the_drawings(tmp_path, monkeypa
     drawing at ``auto`` on its own. (The probe and the solve are stand-ins: the scales
     passed are what is tested.)"""
     import bpy
-    from gesture3d_addon import cli
-    from gesture3d_addon.blender.session import CharacterSession
-    from gesture3d_addon.core import pipeline
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    probed = iter([0.0050, 0.0052, 0.0080])
-    monkeypatch.setattr(pipeline, "sequence_probe", lambda sk, d, g: (0.005, next(probed), 0.25))
-    real = CharacterSession.solve
-    scales = []
-
-    def solve(self, drawing, scale="auto", **kw):
-        scales.append(scale)
-        return real(self, drawing, scale=0.0051 if scale is None else scale, method="bind",
-                    **{k: v for k, v in kw.items() if k != "method"})
-
-    monkeypatch.setattr(CharacterSession, "solve", solve)
     import shutil
+    from conftest import stand_in_probes_and_solves
+    from gesture3d_addon import cli
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scales = stand_in_probes_and_solves(monkeypatch, [0.0050, 0.0052, 0.0080], 0.005, 0.0051)
     drawings = [str(tmp_path / n) for n in ("a.svg", "b.svg", "c.svg")]
     for d in drawings:
         shutil.copy(FIGURE_SVG, d)

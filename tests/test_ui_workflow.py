@@ -877,22 +877,12 @@ def test_svg_storyboard_at_auto_scale_finds_one_scale(knight, tmp_path, monkeypa
     than 10% off finds its own; the progress counts both phases and the report gives the
     scale. Off: no probes, each drawing at Auto Scale on its own. (The probe and the solve
     are stand-ins: the scales passed are what is tested.)"""
-    from gesture3d_addon.core import pipeline
+    from conftest import stand_in_probes_and_solves
     from gesture3d_addon.core.pipeline import DEFAULT_METHOD
     _write_svgs(tmp_path, ["a.svg", "b.svg", "c.svg"])
     s = bpy.context.scene.gesture3d
     s.source, s.svg_folder, s.auto_scale, s.method, s.sequence = "SVG", str(tmp_path), True, DEFAULT_METHOD, sequence
-    probed = iter([0.0200, 0.0300, 0.0210])
-    monkeypatch.setattr(pipeline, "sequence_probe", lambda sk, d, g: (0.02, next(probed), 0.1))
-    real = CharacterSession.solve
-    scales = []
-
-    def solve(self, drawing, scale="auto", **kw):
-        scales.append(scale)
-        return real(self, drawing, scale=0.02 if scale == "auto" else scale, method="bind",
-                    **{k: v for k, v in kw.items() if k != "method"})
-
-    monkeypatch.setattr(CharacterSession, "solve", solve)
+    scales = stand_in_probes_and_solves(monkeypatch, [0.0200, 0.0300, 0.0210], 0.02, 0.02)
     job = StoryboardJob(bpy.context, s)
     assert job.steps == (6 if sequence else 3)
     while job.step():
