@@ -935,3 +935,23 @@ def test_svg_storyboard_probes_each_drawing_where_the_rig_stands_at_its_frame(kn
     while guarded_step(job):
         pass
     assert job.stopped[0] == 2 and "the probe broke" in job.stopped[1] and not job.done
+
+
+def test_svg_storyboard_stops_when_the_rig_goes_while_it_finds_the_scale(knight, tmp_path, monkeypatch):
+    """The probe phase also gives the event loop a turn between drawings: the rig deleted
+    meanwhile stops the run at the drawing to be probed, with the panel's message, and
+    nothing is keyed."""
+    from conftest import stand_in_probes_and_solves
+    from gesture3d_addon.core.pipeline import DEFAULT_METHOD
+    _write_svgs(tmp_path, ["a.svg", "b.svg", "c.svg"])
+    s = bpy.context.scene.gesture3d
+    s.source, s.svg_folder, s.auto_scale, s.method = "SVG", str(tmp_path), True, DEFAULT_METHOD
+    stand_in_probes_and_solves(monkeypatch, [0.02, 0.02, 0.02], 0.02, 0.02)
+    job = StoryboardJob(bpy.context, s)
+    assert job.step() and job.to_probe == [1, 2]
+    _delete(knight)
+    assert not job.step()
+    frame, why = job.stopped
+    assert frame == 2 and why.startswith("Armature 'Rig_Medium'") and not job.done
+    level, msg = job.summary()
+    assert level == "ERROR" and msg.startswith("Stopped at frame 2")

@@ -107,6 +107,22 @@ class StoryboardJob:
     def steps_done(self) -> int:
         return (self.total - len(self.to_probe) if self.scales is not None or self.to_probe else 0) + self.index
 
+    def _objects_still_there(self):
+        """The armature, or None when the run stops: the run gives the event loop a turn
+        between steps, and the rig (or the drawings' object) may be gone meanwhile."""
+        try:
+            arm = require_armature(self.settings)
+            if arm.name != self.armature_name:
+                raise Gesture3DInputError(
+                    f"The Gesture3D panel's armature changed from '{self.armature_name}' to '{arm.name}' "
+                    "during the run: run Pose All Frames again.")
+            if self.settings.source != "SVG":
+                require_grease_pencil(self.settings)    # the drawings' object, gone meanwhile?
+        except Gesture3DInputError as exc:
+            self.stop(str(exc))
+            return None
+        return arm
+
     def _probe_next(self) -> None:
         """Probe the next drawing's scale; after the last, the shared scale. A drawing that
         cannot be read is left to fail (and be reported) when it is posed."""
@@ -154,6 +170,9 @@ class StoryboardJob:
         if self.finished:
             return False
         if self.to_probe:
+            self.probing = self.to_probe[0]
+            if self._objects_still_there() is None:
+                return False
             self._probe_next()
             return True
         label, frame = self.items[self.index]
@@ -161,17 +180,8 @@ class StoryboardJob:
         shared = (None if self.scales is None or not self._shares_scale() else self.scales[self.index])
         own = self.scales is not None and shared is None and self.probes[self.index] is not None
         self.index += 1
-        try:
-            # the run gives the event loop a turn between drawings: the rig may be gone
-            arm = require_armature(self.settings)
-            if arm.name != self.armature_name:
-                raise Gesture3DInputError(
-                    f"The Gesture3D panel's armature changed from '{self.armature_name}' to '{arm.name}' "
-                    "during the run: run Pose All Frames again.")
-            if self.settings.source != "SVG":
-                require_grease_pencil(self.settings)    # the drawings' object, gone meanwhile?
-        except Gesture3DInputError as exc:
-            self.stop(str(exc))
+        arm = self._objects_still_there()
+        if arm is None:
             return False
         try:
             # the scene goes to the drawing's frame once: the Grease Pencil drawing is read as
