@@ -101,6 +101,15 @@ def _split_view_from_armature(skeleton):
     return lin / scale, scale
 
 
+def checked_deltas(skeleton, deltas, what: str) -> np.ndarray:
+    """``deltas`` as a float ``(B, 3, 3)`` array for ``skeleton``, or a ValueError naming
+    ``what`` when it has another shape or a value that is not finite."""
+    deltas = np.asarray(deltas, float)
+    if deltas.shape != (skeleton.n_bones, 3, 3) or not np.all(np.isfinite(deltas)):
+        raise ValueError(f"{what}: deltas must be finite ({skeleton.n_bones}, 3, 3), not {deltas.shape}")
+    return deltas
+
+
 def deltas_for_skeleton(deltas: np.ndarray, source, target) -> np.ndarray:
     """``(B, 3, 3)``: the pose ``deltas (B, 3, 3)``, view-frame deltas over the skeleton
     ``source``, as deltas over ``target``, the same rig read through another view (a camera
@@ -110,9 +119,7 @@ def deltas_for_skeleton(deltas: np.ndarray, source, target) -> np.ndarray:
     frame: ``δ_view = R δ_armature Rᵀ``). The two must have the same bones."""
     if list(source.bone_names) != list(target.bone_names):
         raise ValueError("deltas_for_skeleton: the two skeletons have different bones")
-    deltas = np.asarray(deltas, float)
-    if deltas.shape != (target.n_bones, 3, 3):
-        raise ValueError(f"deltas_for_skeleton: deltas must be ({target.n_bones}, 3, 3), not {deltas.shape}")
+    deltas = checked_deltas(target, deltas, "deltas_for_skeleton")
     r_target, r_source = _split_view_from_armature(target)[0], _split_view_from_armature(source)[0]
     if np.array_equal(r_target, r_source):
         return deltas.copy()          # the same view of the rig: the very same deltas

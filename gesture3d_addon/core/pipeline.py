@@ -22,7 +22,7 @@ import numpy as np
 
 from .drawing import Drawing
 from .errors import Gesture3DInputError, Gesture3DScaleError
-from .kinematics import forward_kinematics, joint_positions, project_to_drawing
+from .kinematics import checked_deltas, forward_kinematics, joint_positions, project_to_drawing
 from .skeleton import JointGraph, Skeleton, build_joint_graph
 
 #: Methods the pipeline knows. ``gesture3d`` is the paper's method (§5–7: the 2D matcher,
@@ -300,9 +300,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         raise Gesture3DInputError(
             f"The drawing {drawing.source} has no strokes: draw the pose first.")
     if start_pose is not None:
-        start_pose = np.asarray(start_pose, float)
-        if start_pose.shape != (skeleton.n_bones, 3, 3) or not np.all(np.isfinite(start_pose)):
-            raise ValueError(f"start_pose must be finite ({skeleton.n_bones}, 3, 3) deltas, not {start_pose.shape}")
+        start_pose = checked_deltas(skeleton, start_pose, "start_pose")
     t0 = time.perf_counter()
     graph = graph if graph is not None else build_joint_graph(skeleton)
     s = check_scale(scale)

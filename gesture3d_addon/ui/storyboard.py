@@ -80,6 +80,7 @@ class StoryboardJob:
         # SVG drawings at Auto Scale, one sequence: each probed first (one timer step each),
         # then all posed at the median (pipeline.sequence_scales)
         self.to_probe = list(range(len(self.items))) if self._shares_scale() else []
+        self.n_probes = len(self.to_probe)
         self.probes: list = [None] * len(self.items)
         self.scales: list | None = None          # per drawing: the shared scale, or None (its own)
         self.shared_scale: float | None = None
@@ -101,11 +102,11 @@ class StoryboardJob:
     def steps(self) -> int:
         """Timer steps of the whole run: a probe per drawing when they share a scale, then a
         pose per drawing."""
-        return self.total + (self.total if self.scales is not None or self.to_probe else 0)
+        return self.n_probes + self.total
 
     @property
     def steps_done(self) -> int:
-        return (self.total - len(self.to_probe) if self.scales is not None or self.to_probe else 0) + self.index
+        return self.n_probes - len(self.to_probe) + self.index
 
     def _objects_still_there(self):
         """The armature, or None when the run stops: the run gives the event loop a turn
@@ -226,7 +227,7 @@ class StoryboardJob:
     def header(self) -> str:
         """The viewport header while the run goes on."""
         if self.to_probe:
-            return (f"Gesture3D: finding the storyboard's scale, {self.total - len(self.to_probe)} of "
+            return (f"Gesture3D: finding the storyboard's scale, {self.n_probes - len(self.to_probe)} of "
                     f"{self.total} drawings — Esc to stop")
         return f"Gesture3D: posed {self.index} of {self.total} drawings — Esc to stop"
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kinematics import joint_positions, project_to_drawing, propagate_deltas
+from ..kinematics import checked_deltas, joint_positions, project_to_drawing, propagate_deltas
 from ..rotations import axis_angle_to_matrix
 from .fit import skin_model_for
 from .mesh import project, skin, slot_transforms
@@ -72,9 +72,7 @@ def pose_start(skeleton, graph, drawing, scale, deltas):
     """``(deltas (B, 3, 3), root_translation (3,))``: the pose ``deltas`` (another drawing's,
     a storyboard's previous one) as a start for this drawing, its joints' 2D box centred on
     the drawing's box (offset-0 drawing frame)."""
-    deltas = np.asarray(deltas, float)
-    if deltas.shape != (skeleton.n_bones, 3, 3) or not np.all(np.isfinite(deltas)):
-        raise ValueError(f"pose_start: deltas must be finite ({skeleton.n_bones}, 3, 3), not {deltas.shape}")
+    deltas = checked_deltas(skeleton, deltas, "pose_start")
     p2 = project_to_drawing(joint_positions(skeleton, graph, deltas, np.zeros(3)), scale, (0.0, 0.0))
     lo, hi = drawing.bbox()
     return deltas.copy(), _placed_on(p2, lo, hi, scale)
