@@ -153,3 +153,27 @@ def stand_in_probes_and_solves(monkeypatch, probed, box, auto_scale):
 
     monkeypatch.setattr(CharacterSession, "solve", solve)
     return scales
+
+
+def keyframe_state(arm):
+    """Everything about the armature's keys a write can change: per F-curve every
+    keyframe's point, handles, handle types, interpolation and selection; the groups; the
+    action and slot; and the pose bones' channel values."""
+    import bpy
+    from gesture3d_addon.blender.pose_writer import channel_owners
+    ad = arm.animation_data
+    curves = {}
+    groups = set()
+    for owner in channel_owners(arm):
+        groups |= {g.name for g in owner.groups}
+        for fc in owner.fcurves:
+            curves[(fc.data_path, fc.array_index)] = [
+                (tuple(k.co), tuple(k.handle_left), tuple(k.handle_right), k.handle_left_type,
+                 k.handle_right_type, k.interpolation, k.select_control_point) for k in fc.keyframe_points]
+    values = {pb.name: (tuple(pb.location), tuple(pb.rotation_quaternion), tuple(pb.rotation_euler),
+                        tuple(pb.rotation_axis_angle), tuple(pb.scale)) for pb in arm.pose.bones}
+    return {"curves": curves, "groups": groups, "values": values,
+            "action": None if ad is None or ad.action is None else ad.action.name,
+            "slot": None if ad is None or getattr(ad, "action_slot", None) is None else ad.action_slot.identifier,
+            "actions": sorted(a.name for a in bpy.data.actions)}
+

@@ -253,3 +253,72 @@ def test_a_linked_armature_is_refused(clean_scene, tmp_path):
     assert arm.library is not None
     with pytest.raises(Gesture3DInputError, match="linked from the library.*Library Override"):
         CharacterSession(arm)
+
+
+def fail_after(monkeypatch, module, name, calls, seen):
+    """Make ``module.name`` raise on its call number ``calls + 1``; ``seen`` gets the
+    armature state just before (the write half done)."""
+    real = getattr(module, name)
+    count = [0]
+
+    def wrapper(*args, **kwargs):
+        count[0] += 1
+        if count[0] > calls:
+            seen.append(count[0])
+            raise RuntimeError("a failure halfway through the write")
+        return real(*args, **kwargs)
+    monkeypatch.setattr(module, name, wrapper)
+
+
+def test_a_write_that_fails_halfway_leaves_the_keys_as_they_were(knight, monkeypatch):
+    """An unexpected error after some bones are keyed: the session puts the pose bones,
+    every key (the frame's own keys that were being replaced, and the handles of their
+    neighbours) and the channel groups back as they were, and the error goes on."""
+    import bpy
+    from conftest import keyframe_state
+    from gesture3d_addon.blender import pose_writer
+    arm, session = knight
+    sk = session.skeleton
+    for f, seed in ((1, 20), (5, 21), (9, 22)):          # the clip's keys; frame 5 is re-keyed
+        deltas, t = random_pose(sk, seed=seed, max_angle=0.5)
+        session.apply(as_result(deltas, t), frame=f)
+    arm.pose.bones["spine"].location = (0.0, 0.02, 0.0)  # an unkeyed edit on the frame
+    bpy.context.scene.frame_set(5)
+    arm.pose.bones["chest"].rotation_quaternion = (0.9, 0.1, 0.0, 0.0)   # unkeyed
+    before = keyframe_state(arm)
+    half_done = []
+    fail_after(monkeypatch, pose_writer, "set_rotation", 8, half_done)
+    original = pose_writer.write_pose
+
+    def write_and_look(*args, **kwargs):
+        try:
+            return original(*args, **kwargs)
+        except RuntimeError:
+            half_done.append(keyframe_state(arm))    # what the failure left before the guard
+            raise
+    monkeypatch.setattr("gesture3d_addon.blender.session.write_pose", write_and_look)
+    deltas, t = random_pose(sk, seed=23, max_angle=0.5)
+    with pytest.raises(RuntimeError, match="halfway"):
+        session.apply(as_result(deltas, t), frame=5)
+    assert half_done[0] == 9
+    assert half_done[1]["curves"] != before["curves"]        # eight bones were keyed anew
+    assert keyframe_state(arm) == before
+
+
+def test_a_first_write_that_fails_leaves_no_action(knight, monkeypatch):
+    """On a rig with no animation, a failed write removes the action, slot and animation
+    data the first keys created."""
+    import bpy
+    from conftest import keyframe_state
+    from gesture3d_addon.blender import pose_writer
+    arm, session = knight
+    assert arm.animation_data is None or arm.animation_data.action is None
+    actions = sorted(a.name for a in bpy.data.actions)
+    rest = keyframe_state(arm)["values"]
+    fail_after(monkeypatch, pose_writer, "set_rotation", 3, [])
+    deltas, t = random_pose(session.skeleton, seed=24, max_angle=0.5)
+    with pytest.raises(RuntimeError, match="halfway"):
+        session.apply(as_result(deltas, t), frame=2)
+    assert arm.animation_data is None
+    assert sorted(a.name for a in bpy.data.actions) == actions
+    assert keyframe_state(arm)["values"] == rest

@@ -150,3 +150,34 @@ def test_result_lists_every_bone_of_the_rig(rig):
         pb = rig.pose.bones[name]
         assert np.allclose(data["joints"][name]["head_3d"], (mw @ np.append(pb.head, 1))[:3], atol=1e-5)
         assert np.allclose(data["joints"][name]["tail_3d"], (mw @ np.append(pb.tail, 1))[:3], atol=1e-5)
+
+
+def test_a_failed_fk_write_leaves_the_switches_and_keys_as_they_were(rig, monkeypatch):
+    """An error after the IK/FK switches and the first controls are set and keyed: the
+    switches, the controls and their keys are put back as they were."""
+    from conftest import keyframe_state
+    from gesture3d_addon.core.drawing import Drawing
+    session = CharacterSession(rig)
+    first = session.solve(Drawing([np.array([[0, 0], [0, -170.0]]), np.array([[-20, -140], [20, -140.0]])]),
+                          method="bind")
+    session.apply(first, frame=1)                   # keys at frame 1
+    bpy.context.scene.frame_set(4)
+    switches = {pb.name: pb[rigify.IK_FK_PROPERTY] for pb in rigify.ik_fk_switches(rig)}
+    for pb in rigify.ik_fk_switches(rig):
+        pb[rigify.IK_FK_PROPERTY] = 0.0             # back to IK on the frame, unkeyed
+    before = keyframe_state(rig)
+    assert switches and set(switches.values()) == {1.0}
+    calls = [0]
+    real = rigify._rotation_paths
+
+    def failing(pb):
+        calls[0] += 1
+        if calls[0] > 3:
+            raise RuntimeError("a failure halfway through the write")
+        return real(pb)
+    monkeypatch.setattr(rigify, "_rotation_paths", failing)
+    with pytest.raises(RuntimeError, match="halfway"):
+        session.apply(first, frame=4)
+    assert calls[0] == 4
+    assert keyframe_state(rig) == before
+    assert {pb.name: pb[rigify.IK_FK_PROPERTY] for pb in rigify.ik_fk_switches(rig)} == dict.fromkeys(switches, 0.0)

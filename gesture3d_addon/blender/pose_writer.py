@@ -28,6 +28,11 @@ def bones_to_write(skeleton) -> list[int]:
     return [int(b) for b in np.flatnonzero(write)]
 
 
+def keyed_bones(skeleton) -> list[str]:
+    """The names of the pose bones :func:`write_pose` sets and keys (:func:`bones_to_write`)."""
+    return [skeleton.bone_names[b] for b in bones_to_write(skeleton)]
+
+
 def set_rotation(pose_bone, quat) -> list[str]:
     """Set ``pose_bone``'s rotation from ``quat (w, x, y, z)`` in its own rotation mode.
     Returns the data paths that were set."""
@@ -61,24 +66,26 @@ def require_local(armature) -> None:
             "would not be saved: make it a Library Override (Object > Library Override > Make), then pose again.")
 
 
-def pose_fcurves(armature) -> list:
-    """The F-curves of ``armature``'s action: its slot's channel bag on every layer's strips
-    (Blender 4.4+ layered actions), else the action's own (4.2 legacy actions)."""
+def channel_owners(armature) -> list:
+    """What holds ``armature``'s F-curves and channel groups: its slot's channel bag on every
+    layer's strips (Blender 4.4+ layered actions), else the action itself (4.2 legacy
+    actions); none without an action."""
     ad = armature.animation_data
     if ad is None or ad.action is None:
         return []
     action = ad.action
     layers = getattr(action, "layers", None)
-    if layers is not None and len(layers):
-        slot = getattr(ad, "action_slot", None)
-        out = []
-        for layer in layers:
-            for strip in layer.strips:
-                bag = strip.channelbag(slot) if slot is not None else None
-                if bag is not None:
-                    out.extend(bag.fcurves)
-        return out
-    return list(getattr(action, "fcurves", ()))
+    if layers is None:
+        return [action]
+    slot = getattr(ad, "action_slot", None)
+    bags = (strip.channelbag(slot) if slot is not None else None
+            for layer in layers for strip in layer.strips)
+    return [bag for bag in bags if bag is not None]
+
+
+def pose_fcurves(armature) -> list:
+    """The F-curves of ``armature``'s action (:func:`channel_owners`)."""
+    return [fc for owner in channel_owners(armature) for fc in owner.fcurves]
 
 
 def require_keyable(armature, bone_names) -> None:
@@ -115,7 +122,7 @@ def write_pose(armature, skeleton, result, frame: int | None = None, keyframe: b
     scene = bpy.context.scene if scene is None else scene
     writing = bones_to_write(skeleton)
     if keyframe and frame is not None:
-        require_keyable(armature, [skeleton.bone_names[b] for b in writing])
+        require_keyable(armature, keyed_bones(skeleton))
     evaluate_at_frame(scene, frame, armature)
     quats, locs = local_pose(skeleton, result.deltas, result.root_translation)
     pose_bones = armature.pose.bones

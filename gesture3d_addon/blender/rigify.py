@@ -227,6 +227,15 @@ def _to_blender(m) -> Matrix:
     return Matrix([[float(x) for x in row] for row in m])
 
 
+def keyed_controls(armature, skeleton) -> list[str]:
+    """The pose bones :func:`write_pose_rigify` sets and keys: the IK/FK switches, the body
+    control and the FK control of every posing ORG bone of ``skeleton``."""
+    keyed = [pb.name for pb in ik_fk_switches(armature)] + [n for n in BODY_CONTROLS if n in armature.pose.bones]
+    keyed += [c for c in (control_for_org(armature, skeleton.bone_names[b])
+                          for b in range(skeleton.n_bones) if skeleton.posing[b]) if c is not None]
+    return keyed
+
+
 def write_pose_rigify(armature, skeleton, result, frame: int | None = None, keyframe: bool = True,
                       passes: int = 2, scene=None) -> int:
     """Write ``result`` (solved over :func:`skeleton_from_rigify`) to the FK controls.
@@ -244,10 +253,7 @@ def write_pose_rigify(armature, skeleton, result, frame: int | None = None, keyf
     evaluate_at_frame(scene, frame, armature)
     key_frame = int(frame) if (keyframe and frame is not None) else None
     if key_frame is not None:   # every channel keyed below, before the first key is made
-        keyed = [pb.name for pb in ik_fk_switches(armature)] + [n for n in BODY_CONTROLS if n in armature.pose.bones]
-        keyed += [c for c in (control_for_org(armature, skeleton.bone_names[b])
-                              for b in range(skeleton.n_bones) if skeleton.posing[b]) if c is not None]
-        require_keyable(armature, keyed)
+        require_keyable(armature, keyed_controls(armature, skeleton))
     set_fk(armature, key_frame)
     view_layer.update()
     pose_bones = armature.pose.bones

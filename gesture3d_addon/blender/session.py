@@ -13,9 +13,10 @@ from ..core.skeleton import build_joint_graph
 from ..core.svg_reader import read_svg
 from .character import find_armature, import_character, skeleton_from_armature, skinned_meshes
 from .frames import evaluate_animation, go_to_frame, scene_at_frame
-from .pose_writer import POSE_GAP_TOLERANCE, pose_gap, read_posed_bones, require_local, write_pose
+from .animation_guard import animation_kept_on_failure
+from .pose_writer import POSE_GAP_TOLERANCE, keyed_bones, pose_gap, read_posed_bones, require_local, write_pose
 from .rig_limits import read_rig_limits
-from .rigify import is_rigify_rig, skeleton_from_rigify, write_pose_rigify
+from .rigify import is_rigify_rig, keyed_controls, skeleton_from_rigify, write_pose_rigify
 
 
 class CharacterSession:
@@ -87,20 +88,25 @@ class CharacterSession:
         scene = self.scene
         go_to_frame(scene, frame)   # the rig where the pose is keyed (the writer keys there)
         self._follow(None)
-        writer = write_pose_rigify if self.rigify else write_pose
-        writer(self.armature, self.skeleton, result, frame=frame, keyframe=keyframe, scene=scene)
-        if keyframe and frame is not None:
-            # the pose the keys give (an F-curve modifier, an NLA strip or a driver on a
-            # keyed channel moves it off the values set), not the values set
-            evaluate_animation(scene, self.armature)
-        heads, tails = read_posed_bones(self.armature, self.skeleton, scene)
+        if self.rigify:
+            writer, keyed = write_pose_rigify, keyed_controls(self.armature, self.skeleton)
+        else:
+            writer, keyed = write_pose, keyed_bones(self.skeleton)
+        # a write that fails halfway leaves the pose and the keys as they were, not half keyed
+        with animation_kept_on_failure(self.armature, keyed):
+            writer(self.armature, self.skeleton, result, frame=frame, keyframe=keyframe, scene=scene)
+            if keyframe and frame is not None:
+                # the pose the keys give (an F-curve modifier, an NLA strip or a driver on a
+                # keyed channel moves it off the values set), not the values set
+                evaluate_animation(scene, self.armature)
+            heads, tails = read_posed_bones(self.armature, self.skeleton, scene)
+            data = result_dict(self.skeleton, self.graph, result, heads, tails)
+            if self.all_bones is not self.skeleton:   # a Rigify rig: list every bone, not only the ORG ones
+                all_heads, all_tails = read_posed_bones(self.armature, self.all_bones, scene)
+                data["joints"] = result_dict(self.all_bones, self.graph, result, all_heads, all_tails)["joints"]
         self.last_result = result
         # a Rigify rig is posed through its controls: its bones follow them, not our FK
         self.last_pose_gap = None if self.rigify else pose_gap(self.skeleton, result, heads, tails)
-        data = result_dict(self.skeleton, self.graph, result, heads, tails)
-        if self.all_bones is not self.skeleton:   # a Rigify rig: list every bone, not only the ORG ones
-            heads, tails = read_posed_bones(self.armature, self.all_bones, scene)
-            data["joints"] = result_dict(self.all_bones, self.graph, result, heads, tails)["joints"]
         return data
 
     def constraint_warning(self) -> str | None:
