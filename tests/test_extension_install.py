@@ -21,7 +21,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 import tomllib
 import zipfile
 from pathlib import Path
@@ -275,10 +274,10 @@ def test_install_enable_and_pose(linux_zip, tmp_path):
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(("BLENDER_USER_", "BLENDER_SYSTEM_")) and k != "PYTHONPATH"}
     env["BLENDER_USER_RESOURCES"] = str(res)
-    t0 = time.perf_counter()
+    # (a hung subprocess fails at the timeout; how long it takes is not asserted: the
+    # machine's load sets it, and speed is measured by the benchmarks)
     proc = subprocess.run([sys.executable, str(script), str(linux_zip), str(svg), str(KNIGHT)],
                           capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
-    elapsed = time.perf_counter() - t0
     lines = [l for l in proc.stdout.splitlines() if l.startswith("GESTURE3D_RESULT ")]
     assert lines, (f"the Blender subprocess printed no result (exit {proc.returncode}):\n"
                    f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
@@ -316,7 +315,6 @@ def test_install_enable_and_pose(linux_zip, tmp_path):
     assert len(out["keyed_bones"]) >= 5, out["keyed_bones"]
 
     assert out["addon_disable"] == ["FINISHED"] and out["disabled"], log
-    assert elapsed < 90, f"the Blender part took {elapsed:.0f} s"
 
 
 def test_staged_manifest_sets_top_level_lists():

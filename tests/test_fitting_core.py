@@ -1,6 +1,5 @@
 """Contour fitting (core/fitting): skinning, contour extraction, Jacobian, and a fit that
 recovers a known small pose perturbation from the Knight's own rendered contours."""
-import time
 
 import numpy as np
 import pytest
@@ -185,17 +184,14 @@ def test_fit_recovers_a_small_perturbation_of_the_knight(knight_skeleton):
     t_start = np.array([0.02, 0.0, -0.02])
     j_true = joint_positions(sk, g, truth, t_true)
     j0 = joint_positions(sk, g, start, t_start)
-    t0 = time.perf_counter()
     # local refinement only (the limb search is for far starts)
     res = fit_pose_to_drawing(sk, g, drawing, scale, [(start, t_start)], options={"search": "none"})
-    dt = time.perf_counter() - t0
     err = lambda j: np.linalg.norm((j - j_true)[:, [0, 2]], axis=1) / scale / H  # noqa: E731
     e0, e1 = err(j0).mean(), err(res.joints_3d).mean()
     assert e1 < 0.5 * e0, (e0, e1)
     assert e1 < 0.02, (e0, e1)
     assert res.energy < res.per_start[0]["energy_initial"]
     assert res.deltas.shape == (sk.n_bones, 3, 3) and res.joints_3d.shape == (g.n_joints, 3)
-    assert dt < 10.0
 
 
 def test_distance_field_and_limb_chains(knight_skeleton):
