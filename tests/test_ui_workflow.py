@@ -177,10 +177,15 @@ def test_default_method_poses_the_example_drawing(knight):
     s.auto_scale, s.scale = False, 0.0051  # the scale `make demo` uses
     op = FakeOperator(reports=[])
     assert GESTURE3D_OT_pose_from_drawing.execute(op, bpy.context) == {"FINISHED"}
+    # one report: no warning that the keyed pose is off the solved one (the fit's deltas
+    # are rotations to the last digit, so its keys give the very pose it solved)
     (level, msg), = op.reports
     assert level == {"INFO"} and msg.startswith("Posed 20 bones of 'Rig_Medium' at frame 1")
     sol = state.lookup(bpy.context)
     assert sol.current.method == DEFAULT_METHOD
+    d = sol.current.deltas
+    assert np.abs(d @ d.transpose(0, 2, 1) - np.eye(3)).max() < 1e-12
+    assert sol.session.last_pose_gap[0] < 1e-4
     assert key_frames(knight, "upperarm.l") == {1}
     # The solver's own ranked alternatives (up to 2 by default) are what Previous/Next cycles;
     # how many it finds depends on the drawing (the mechanism is tested above with fixed ones).

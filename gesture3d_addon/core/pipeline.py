@@ -23,6 +23,7 @@ import numpy as np
 from .drawing import Drawing
 from .errors import Gesture3DInputError, Gesture3DScaleError
 from .kinematics import checked_deltas, forward_kinematics, joint_positions, project_to_drawing
+from .rotations import orthonormalize
 from .skeleton import JointGraph, Skeleton, build_joint_graph
 
 #: Methods the pipeline knows. ``gesture3d`` is the paper's method (§5–7: the 2D matcher,
@@ -389,7 +390,11 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
                 starts.append(pose_start(skeleton, graph, drawing, s, start_pose))
             fitted = fit_pose_to_drawing(skeleton, graph, drawing, s, starts,
                                          restarts=fit_restarts, ahead=ahead)
-            deltas = project_pose(skeleton, fitted.deltas, limits)   # the rig's locks and limits
+            # the rig's locks and limits; and rotations to the last digit: the fit composes a
+            # bone's delta with its parent's transposed thousands of times, and a hand's drifts
+            # from a rotation (|D Dᵀ − I| 2e-3 on the demo drawing, a keyed pose 0.1% of the
+            # hand off the solve, a bone 0.2% longer), which keyed rotations cannot follow
+            deltas = orthonormalize(project_pose(skeleton, fitted.deltas, limits))
             root_t = fitted.root_translation
             joints_2d = project_to_drawing(joint_positions(skeleton, graph, deltas, root_t), s, (0.0, 0.0))
             energy["fit"] = float(fitted.energy)
