@@ -134,7 +134,7 @@ def _bone_list(text):
 
 def run(argv) -> int:
     """Run the command line on ``argv`` (without the program name); returns the exit code."""
-    from .core.pipeline import DEFAULT_METHOD, check_scale, note_sequence_scale, sequence_scales
+    from .core.pipeline import DEFAULT_METHOD, check_scale, note_sequence_scale, shared_scales
     from .core.result_json import write_json_atomic
     from .core.svg_reader import read_svg
 
@@ -161,13 +161,14 @@ def run(argv) -> int:
     sequence = args.command == "batch" and not args.independent
     scales, probes = [scale] * len(drawings), [None] * len(drawings)
     if sequence and scale is None and method == DEFAULT_METHOD and len(drawings) > 1:
-        # drawings of one storyboard at one size: one scale found from them all (one at
-        # another size finds its own)
-        _, scales, found = sequence_scales(session.skeleton, drawings, session.graph)
-        probes = found or probes
+        # drawings of one storyboard at one size: one scale found from them all, each probed
+        # where the rig stands at its frame (one at another size finds its own from its probe)
+        probes = [session.probe_scale(d, frame=f) for d, f in zip(drawings, frames)]
+        _, scales = shared_scales(probes)
     results, previous = [], None
     for d, f, s, probe in zip(drawings, frames, scales, probes):
-        results.append(session.solve(d, scale=s, method=method, frame=f, previous=previous))
+        results.append(session.solve(d, scale=s, method=method, frame=f, previous=previous,
+                                     scale_probe=probe if s is None else None))
         if s is not None and scale is None:
             note_sequence_scale(results[-1], probe)
         if sequence:

@@ -134,11 +134,12 @@ def posed_skin_2d(sk, deltas, t, scale):
     return project(skin(model, R, T), scale)
 
 
-def stand_in_probes_and_solves(monkeypatch, probed, box, auto_scale):
+def stand_in_probes_and_solves(monkeypatch, probed, box, auto_scale, probes_given=None):
     """Stand-ins for a storyboard's scale tests: ``pipeline.sequence_probe`` gives ``(box,
     next of probed, 0.25 s)`` for each drawing in turn, and ``CharacterSession.solve``
-    records the scale it is asked for and solves with the bind baseline (at ``auto_scale``
-    where asked for ``auto``). Returns the list the scales asked for go to."""
+    records the scale it is asked for (and in ``probes_given`` the probe passed to it) and
+    solves with the bind baseline (at ``auto_scale`` where asked for ``auto``). Returns the
+    list the scales asked for go to."""
     from gesture3d_addon.blender.session import CharacterSession
     from gesture3d_addon.core import pipeline
     probed = iter(probed)
@@ -148,6 +149,8 @@ def stand_in_probes_and_solves(monkeypatch, probed, box, auto_scale):
 
     def solve(self, drawing, scale="auto", **kw):
         scales.append(scale)
+        if probes_given is not None:
+            probes_given.append(kw.get("scale_probe"))
         return real(self, drawing, scale=auto_scale if scale in (None, "auto") else scale, method="bind",
                     **{k: v for k, v in kw.items() if k != "method"})
 

@@ -411,15 +411,16 @@ def test_batch_starts_each_fit_from_the_pose_before(tmp_path, monkeypatch, indep
 def test_batch_at_auto_scale_finds_one_scale_for_the_drawings(tmp_path, monkeypatch, capsys, independent):
     """``batch`` at ``--scale auto`` with the default method: each drawing is probed, and
     all are solved at the median scale, but one probed more than 10% off (drawn at another
-    size) finds its own; the stdout lines say which. ``--independent``: no probes, each
-    drawing at ``auto`` on its own. (The probe and the solve are stand-ins: the scales
-    passed are what is tested.)"""
+    size) finds its own from its probe, not probed again; the stdout lines say which.
+    ``--independent``: no probes, each drawing at ``auto`` on its own. (The probe and the
+    solve are stand-ins: the scales and probes passed are what is tested.)"""
     import bpy
     import shutil
     from conftest import stand_in_probes_and_solves
     from gesture3d_addon import cli
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    scales = stand_in_probes_and_solves(monkeypatch, [0.0050, 0.0052, 0.0080], 0.005, 0.0051)
+    given = []
+    scales = stand_in_probes_and_solves(monkeypatch, [0.0050, 0.0052, 0.0080], 0.005, 0.0051, given)
     drawings = [str(tmp_path / n) for n in ("a.svg", "b.svg", "c.svg")]
     for d in drawings:
         shutil.copy(FIGURE_SVG, d)
@@ -429,10 +430,11 @@ def test_batch_at_auto_scale_finds_one_scale_for_the_drawings(tmp_path, monkeypa
     lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("posed ")]
     assert len(lines) == 3
     if independent:
-        assert scales == [None, None, None]
+        assert scales == [None, None, None] and given == [None, None, None]
         assert all("found (auto)" in line for line in lines)
     else:
         assert scales == [0.0052, 0.0052, None]          # the median of 5.0, 5.2 and 8.0
+        assert given == [None, None, (0.005, 0.0080, 0.25)]
         assert [("one for the batch" in line) for line in lines] == [True, True, False]
         with open(tmp_path / "js" / "a.json") as f:
             energy = json.load(f)["energy"]

@@ -265,3 +265,36 @@ def test_sequence_scales_of_knight_drawings_find_one_scale(knight):
     note_sequence_scale(result, probes[1])
     assert result.energy["scale_shared_factor"] == pytest.approx(shared / probes[1][0])
     assert result.timings["total"] == pytest.approx(total + probes[1][2])
+
+
+def test_auto_scale_uses_a_probe_made_already(knight, monkeypatch):
+    """``scale_probe``: at ``auto`` a drawing probed already (a storyboard's drawing at
+    another size) is solved at its probed scale without a second probe, and the probe's
+    seconds count in its total; a probe whose box estimate is not this rig's is not used.
+    (The fit is a stand-in: the bind baseline at the scale it is asked for.)"""
+    from gesture3d_addon.core import pipeline
+    from gesture3d_addon.core.fitting import scale as fitting_scale
+    _, session = knight
+    sk, graph = session.skeleton, session.graph
+    drawing = read_svg(FIGURE_SVG)
+    s_box = pipeline.estimate_scale(drawing, graph, sk)
+    real, asked, probed = pipeline.solve_pose, [], []
+
+    def fit_stand_in(skeleton, drawing, scale, method, *args, **kwargs):
+        asked.append(scale)
+        return real(skeleton, drawing, scale, "bind", *args, **kwargs)
+
+    def probe(skeleton, graph, drawing, s):
+        probed.append(s)
+        return 0.97 * s, None
+    monkeypatch.setattr(pipeline, "solve_pose", fit_stand_in)
+    monkeypatch.setattr(fitting_scale, "probe_scale", probe)
+    r = real(sk, drawing, "auto", graph=graph, scale_probe=(s_box, 1.05 * s_box, 2.5))
+    assert probed == [] and asked == [pytest.approx(1.05 * s_box)]
+    assert r.scale == pytest.approx(1.05 * s_box)
+    assert r.timings["scale_probe"] == 2.5 and r.timings["total"] >= 2.5
+    assert r.energy["scale_probe_factor"] == pytest.approx(1.05)
+    asked.clear()
+    r = real(sk, drawing, "auto", graph=graph, scale_probe=(2 * s_box, 1.05 * s_box, 2.5))
+    assert probed == [pytest.approx(s_box)] and asked == [pytest.approx(0.97 * s_box)]
+    assert r.timings["scale_probe"] < 2.5

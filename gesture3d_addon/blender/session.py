@@ -7,6 +7,7 @@ import numpy as np
 
 from ..core.drawing import Drawing
 from ..core.kinematics import deltas_for_skeleton
+from ..core import pipeline
 from ..core.pipeline import DEFAULT_METHOD, solve_pose
 from ..core.result_json import result_dict
 from ..core.skeleton import build_joint_graph
@@ -61,16 +62,29 @@ class CharacterSession:
         return cls(find_armature(objects, armature), bones=bones)
 
     def solve(self, drawing: Drawing, scale="auto", method: str = DEFAULT_METHOD, anchor: str = "ground",
-              n_alternatives: int = 0, frame: int | None = None, previous=None):
+              n_alternatives: int = 0, frame: int | None = None, previous=None, scale_probe=None):
         """Solve a pose without touching the scene (the rig's rotation limits honoured), for
         the rig where it stands at ``frame`` (None: the current frame); pass the frame it will
         be applied at. Returns a core PoseResult; ``n_alternatives`` ranked alternatives are
         lifted too. ``previous``: ``(PoseResult, Skeleton it was solved over)`` of the last
-        drawing posed before this one (a storyboard's), whose pose the fit also starts from."""
+        drawing posed before this one (a storyboard's), whose pose the fit also starts from.
+        ``scale_probe``: the drawing's :meth:`probe_scale` at ``frame``, made already, which
+        ``scale='auto'`` uses instead of probing again."""
         self._follow(frame)
         start_pose = None if previous is None else self.pose_seen_here(*previous)
         return solve_pose(self.skeleton, drawing, scale=scale, method=method, graph=self.graph, anchor=anchor,
-                          limits=self.limits, n_alternatives=n_alternatives, start_pose=start_pose)
+                          limits=self.limits, n_alternatives=n_alternatives, start_pose=start_pose,
+                          scale_probe=scale_probe)
+
+    def probe_scale(self, drawing: Drawing, frame: int | None = None):
+        """``(box estimate, probed scale, seconds)``: ``core.pipeline.sequence_probe`` of
+        ``drawing`` for the rig where it stands at ``frame`` (None: the current frame), for
+        ``core.pipeline.shared_scales``; None for a rig without mesh triangles (nothing to
+        fit, so nothing to probe)."""
+        self._follow(frame)
+        if not len(self.skeleton.triangles):
+            return None
+        return pipeline.sequence_probe(self.skeleton, drawing, self.graph)
 
     def pose_seen_here(self, result, skeleton) -> np.ndarray | None:
         """``(B, 3, 3)``: the bone deltas of ``result``, solved over ``skeleton`` (this rig

@@ -276,7 +276,7 @@ def place_on_ground(skeleton: Skeleton, graph: JointGraph, deltas, root_translat
 
 def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = DEFAULT_METHOD,
                graph: JointGraph | None = None, anchor: str = "ground", limits=None,
-               n_alternatives: int = 0, start_pose=None) -> PoseResult:
+               n_alternatives: int = 0, start_pose=None, scale_probe=None) -> PoseResult:
     """Pose ``skeleton`` from ``drawing``.
 
     scale : world units per SVG unit, or None / 'auto' to estimate it
@@ -292,6 +292,10 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         drawing: ``fitting.pose_start``), or None. A storyboard passes its previous
         drawing's pose: consecutive drawings are often near (five clip sequences: 31 -> 34
         of 40 drawings pass, docs/FIT_NOTES.md). Only the default method uses it.
+    scale_probe : at ``scale='auto'``, this drawing's :func:`sequence_probe` ``(box
+        estimate, probed scale, seconds)`` when it was probed already (a storyboard's
+        drawing at another size than the others), so the probe is not run again; ignored
+        when its box estimate is not this skeleton's (another rig, or the rig elsewhere).
     """
     if method not in METHODS:
         raise Gesture3DInputError(f"Unknown method '{method}': use one of {', '.join(METHODS)}.")
@@ -310,7 +314,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
         s = s_auto
         if method == "gesture3d_fit" and AUTO_SCALE_PROBE and len(skeleton.triangles):
             return _solve_at_found_scale(skeleton, drawing, s_auto, graph, anchor, limits,
-                                         n_alternatives, t0, start_pose)
+                                         n_alternatives, t0, start_pose, scale_probe)
     elif not (1 / MAX_SCALE_MISMATCH <= s / s_auto <= MAX_SCALE_MISMATCH):
         # at scale s the character spans c_size / s drawing units, the drawing d_size = c_size / s_auto
         factor, larger = max(s / s_auto, s_auto / s), s < s_auto
@@ -414,7 +418,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
 
 
 def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alternatives, t0,
-                          start_pose=None):
+                          start_pose=None, scale_probe=None):
     """:func:`solve_pose` with the default method at ``scale='auto'``: quick fits try the
     box estimate ``s_box`` (``fitting.scale.probe_scale``: it is a few percent off for most
     poses and far off for some views, and the fit is lost beyond a few percent); the pose
@@ -427,11 +431,17 @@ def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alt
     refine and both solves; the other stages' times are the returned solve's.
     ``energy['scale_refined_factor']`` is the refine's proposal, used only where it moved
     the scale by more than ``AUTO_SCALE_REFINE_MIN`` (the scale used is ``result.scale``).
-    The refits start from the returned pose (the rig's limits applied) and its root."""
+    The refits start from the returned pose (the rig's limits applied) and its root.
+    ``scale_probe``: the drawing's :func:`sequence_probe` made already (its box estimate
+    ``s_box``), whose scale and seconds are used instead of probing again."""
     from .fitting.scale import probe_scale, refine_scale
-    t_probe = time.perf_counter()
-    s_probe, _ = probe_scale(skeleton, graph, drawing, s_box)
-    t_probed = time.perf_counter()
+    if scale_probe is not None and float(scale_probe[0]) == float(s_box):
+        s_probe, probe_seconds = float(scale_probe[1]), float(scale_probe[2])
+        t0 -= probe_seconds                  # the total counts the probe made before
+    else:
+        t_probe = time.perf_counter()
+        s_probe, _ = probe_scale(skeleton, graph, drawing, s_box)
+        probe_seconds = time.perf_counter() - t_probe
     best = solve_pose(skeleton, drawing, s_probe, "gesture3d_fit", graph, anchor, limits, n_alternatives,
                       start_pose)
     s_refined = s_probe
@@ -447,7 +457,7 @@ def _solve_at_found_scale(skeleton, drawing, s_box, graph, anchor, limits, n_alt
         r.energy["scale_box"] = float(s_box)
         r.energy["scale_probe_factor"] = float(s_probe / s_box)
         r.energy["scale_refined_factor"] = float(s_refined / s_box)
-        r.timings["scale_probe"] = t_probed - t_probe
+        r.timings["scale_probe"] = probe_seconds
         r.timings["scale_refine"] = t_refined - t_refine
         r.timings["total"] = time.perf_counter() - t0
     return best

@@ -50,13 +50,15 @@ def method(settings) -> str:
     return m if m in METHODS else DEFAULT_METHOD
 
 
-def solve(session, settings, drawing, scale, anchor, frame=None, previous=None):
+def solve(session, settings, drawing, scale, anchor, frame=None, previous=None, scale_probe=None):
     """``session.solve`` with the panel's method and number of alternatives, for the rig where
     it stands at ``frame`` (None: the current frame); ``previous``: the last drawing posed
-    before's ``(result, skeleton)``, a start of the fit."""
+    before's ``(result, skeleton)``, a start of the fit; ``scale_probe``: the drawing's
+    probe at Auto Scale, made already (``session.probe_scale``)."""
     try:
         return session.solve(drawing, scale=scale, method=method(settings), anchor=anchor,
-                             n_alternatives=int(settings.alternatives), frame=frame, previous=previous)
+                             n_alternatives=int(settings.alternatives), frame=frame, previous=previous,
+                             scale_probe=scale_probe)
     except Gesture3DScaleError as exc:
         if settings.source == "SVG":
             raise

@@ -127,15 +127,15 @@ class StoryboardJob:
     def _probe_next(self) -> None:
         """Probe the next drawing's scale; after the last, the shared scale. A drawing that
         cannot be read is left to fail (and be reported) when it is posed."""
-        from ..core.pipeline import sequence_probe, shared_scales
+        from ..core.pipeline import shared_scales
         from ..core.svg_reader import read_svg
         i = self.to_probe.pop(0)
         self.probing = i
         path, frame = self.items[i]
         try:
             drawing = read_svg(path)
-            self.session._follow(frame)        # the rig where it stands at the drawing's frame
-            self.probes[i] = sequence_probe(self.session.skeleton, drawing, self.session.graph)
+            # the rig where it stands at the drawing's frame
+            self.probes[i] = self.session.probe_scale(drawing, frame)
         except Gesture3DInputError:
             self.probes[i] = None
         self.probing = None
@@ -192,8 +192,9 @@ class StoryboardJob:
                     self.scene, self.settings, frame, svg_path=label if self.settings.source == "SVG" else None)
                 session = self._session_for(view, arm)
                 previous = self.previous if self.settings.sequence else None
+                # a drawing at another size finds its own scale from its probe, not a second one
                 result = solve(session, self.settings, drawing, scale if shared is None else shared,
-                               anchor, frame, previous)
+                               anchor, frame, previous, scale_probe=self.probes[self.index - 1] if own else None)
                 if shared is not None:
                     note_sequence_scale(result, self.probes[self.index - 1])
                 session.apply(result, frame=frame)
