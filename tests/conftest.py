@@ -172,10 +172,17 @@ def keyframe_state(arm):
         for fc in owner.fcurves:
             curves[(fc.data_path, fc.array_index)] = [
                 (tuple(k.co), tuple(k.handle_left), tuple(k.handle_right), k.handle_left_type,
-                 k.handle_right_type, k.interpolation, k.select_control_point) for k in fc.keyframe_points]
+                 k.handle_right_type, k.interpolation, k.easing, k.type, k.back, k.amplitude, k.period,
+                 k.select_control_point, k.select_left_handle, k.select_right_handle)
+                for k in fc.keyframe_points]
     values = {pb.name: (tuple(pb.location), tuple(pb.rotation_quaternion), tuple(pb.rotation_euler),
-                        tuple(pb.rotation_axis_angle), tuple(pb.scale)) for pb in arm.pose.bones}
-    return {"curves": curves, "groups": groups, "values": values,
+                        tuple(pb.rotation_axis_angle), tuple(pb.scale),
+                        {k: pb[k] for k in pb.keys() if isinstance(pb[k], (int, float))})
+              for pb in arm.pose.bones}
+    bags = None
+    if ad is not None and ad.action is not None and hasattr(ad.action, "layers"):
+        bags = [(layer.name, len(strip.channelbags)) for layer in ad.action.layers for strip in layer.strips]
+    return {"curves": curves, "groups": groups, "values": values, "bags": bags,
             "action": None if ad is None or ad.action is None else ad.action.name,
             "slot": None if ad is None or getattr(ad, "action_slot", None) is None else ad.action_slot.identifier,
             "actions": sorted(a.name for a in bpy.data.actions)}

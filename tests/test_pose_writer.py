@@ -285,7 +285,9 @@ def test_a_write_that_fails_halfway_leaves_the_keys_as_they_were(knight, monkeyp
     arm.pose.bones["spine"].location = (0.0, 0.02, 0.0)  # an unkeyed edit on the frame
     bpy.context.scene.frame_set(5)
     arm.pose.bones["chest"].rotation_quaternion = (0.9, 0.1, 0.0, 0.0)   # unkeyed
+    bpy.context.view_layer.update()
     before = keyframe_state(arm)
+    heads = [tuple(pb.head) for pb in arm.pose.bones]
     half_done = []
     fail_after(monkeypatch, pose_writer, "set_rotation", 8, half_done)
     original = pose_writer.write_pose
@@ -303,6 +305,8 @@ def test_a_write_that_fails_halfway_leaves_the_keys_as_they_were(knight, monkeyp
     assert half_done[0] == 9
     assert half_done[1]["curves"] != before["curves"]        # eight bones were keyed anew
     assert keyframe_state(arm) == before
+    # and evaluated: the bones stand where they stood (no update needed to see it)
+    assert np.allclose([tuple(pb.head) for pb in arm.pose.bones], heads, atol=1e-6)
 
 
 def test_a_first_write_that_fails_leaves_no_action(knight, monkeypatch):
@@ -322,3 +326,50 @@ def test_a_first_write_that_fails_leaves_no_action(knight, monkeypatch):
     assert arm.animation_data is None
     assert sorted(a.name for a in bpy.data.actions) == actions
     assert keyframe_state(arm)["values"] == rest
+
+
+def test_a_failed_write_removes_the_channel_bag_it_made_in_a_shared_action(knight, monkeypatch):
+    """The rig given a slot of an action another object is keyed in: the write's first keys
+    make the rig's channel bag in the action's strip; a failed write removes it and leaves
+    the other object's bag alone."""
+    import bpy
+    from conftest import keyframe_state
+    from gesture3d_addon.blender import pose_writer
+    arm, session = knight
+    other = arm.copy()
+    other.name = "Other"
+    other.animation_data_clear()
+    bpy.context.scene.collection.objects.link(other)
+    other.pose.bones["spine"].keyframe_insert("rotation_quaternion", frame=1)
+    action = other.animation_data.action
+    slot = action.slots.new(id_type="OBJECT", name=arm.name)
+    arm.animation_data_create()
+    arm.animation_data.action, arm.animation_data.action_slot = action, slot
+    before, others = keyframe_state(arm), keyframe_state(other)
+    assert before["bags"] == [(action.layers[0].name, 1)]
+    fail_after(monkeypatch, pose_writer, "set_rotation", 4, [])
+    deltas, t = random_pose(session.skeleton, seed=25, max_angle=0.5)
+    with pytest.raises(RuntimeError, match="halfway"):
+        session.apply(as_result(deltas, t), frame=3)
+    assert keyframe_state(arm) == before and keyframe_state(other) == others
+
+
+def test_a_failed_write_restores_bones_whose_names_need_escaping(knight, monkeypatch):
+    """A bone named with a double quote: its F-curves' data paths escape the name, and the
+    snapshot finds them (pose.bones["spi\\"ne"])."""
+    import bpy
+    from conftest import keyframe_state
+    from gesture3d_addon.blender import pose_writer
+    from gesture3d_addon.blender.session import CharacterSession
+    arm, _ = knight
+    arm.data.bones["spine"].name = 'spi"ne'
+    session = CharacterSession(arm)
+    for f, seed in ((1, 26), (5, 27)):
+        session.apply(as_result(*random_pose(session.skeleton, seed=seed, max_angle=0.5)), frame=f)
+    assert any(fc.data_path.startswith('pose.bones["spi\\"ne"]') for fc in pose_writer.pose_fcurves(arm))
+    bpy.context.scene.frame_set(5)
+    before = keyframe_state(arm)
+    fail_after(monkeypatch, pose_writer, "set_rotation", 8, [])
+    with pytest.raises(RuntimeError, match="halfway"):
+        session.apply(as_result(*random_pose(session.skeleton, seed=28, max_angle=0.5)), frame=5)
+    assert keyframe_state(arm) == before

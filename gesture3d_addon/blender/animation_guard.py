@@ -17,11 +17,13 @@ back when the block raises:
 from __future__ import annotations
 
 import contextlib
+import warnings
 
 import bpy
 import numpy as np
 
-from .pose_writer import channel_owners
+from .frames import view_layer_of
+from .pose_writer import bone_path_prefixes, channel_owners
 
 #: pose-bone channels a writer sets, with their number of components
 POSE_CHANNELS = (("location", 3), ("rotation_quaternion", 4), ("rotation_euler", 3),
@@ -69,11 +71,13 @@ def _set_keyframes(fcurve, keys: dict, props) -> None:
 
 class AnimationSnapshot:
     """What a pose write can change on ``armature`` (see the module doc), for the bones
-    ``bone_names`` (the F-curves on other bones are neither read nor touched)."""
+    ``bone_names`` (the F-curves on other bones are neither read nor touched), posed in
+    ``scene`` (None: the context's), which is evaluated again after a restore."""
 
-    def __init__(self, armature, bone_names):
+    def __init__(self, armature, bone_names, scene=None):
         self.armature = armature
-        self.prefixes = tuple(f'pose.bones["{n}"]' for n in bone_names)
+        self.scene_name = None if scene is None else scene.name
+        self.prefixes = bone_path_prefixes(bone_names)
         self.props = _keyframe_properties()
         pose_bones = armature.pose.bones
         self.channels = {}
@@ -92,6 +96,10 @@ class AnimationSnapshot:
         self.layers = set(getattr(action, "layers", ())) if action is not None else set()
         self.slots = set(getattr(action, "slots", ())) if action is not None else set()
         self.strips = {layer: set(layer.strips) for layer in self.layers}
+        # strips with no channel bag for the rig's slot yet (an action shared with another
+        # object, a slot made by a script): the first key makes one there
+        self.bagless = [strip for layer in self.layers for strip in layer.strips
+                        if self.slot is not None and strip.channelbag(self.slot) is None]
         self.owners = {}
         for owner in channel_owners(armature):
             curves = {(fc.data_path, fc.array_index): _keyframes(fc, self.props)
@@ -118,6 +126,10 @@ class AnimationSnapshot:
                         layer.strips.remove(strip)
             if getattr(ad, "action_slot", None) != self.slot:
                 ad.action_slot = self.slot
+            for strip in self.bagless:
+                bag = strip.channelbag(self.slot)
+                if bag is not None:
+                    strip.channelbags.remove(bag)
             if hasattr(action, "slots"):
                 for slot in [s for s in action.slots if s not in self.slots]:
                     action.slots.remove(slot)
@@ -125,6 +137,11 @@ class AnimationSnapshot:
             bpy.data.actions.remove(created)
         if not self.had_animation_data and arm.animation_data is not None:
             arm.animation_data_clear()
+        scene = bpy.data.scenes.get(self.scene_name) if self.scene_name else None
+        view_layer = view_layer_of(scene if scene is not None else bpy.context.scene, arm)
+        # the keys changed back evaluate first (over the values on keyed channels), then the
+        # values go back over them (an unkeyed edit on the frame stays), and are evaluated
+        view_layer.update()
         pose_bones = arm.pose.bones
         for name, values in self.channels.items():
             pose_bones.foreach_set(name, values)
@@ -133,6 +150,8 @@ class AnimationSnapshot:
             for key, value in props.items():
                 if pb is not None:
                     pb[key] = value
+        arm.update_tag()
+        view_layer.update()
 
     def _restore_channels(self) -> None:
         for owner in channel_owners(self.armature):
@@ -152,13 +171,20 @@ class AnimationSnapshot:
 
 
 @contextlib.contextmanager
-def animation_kept_on_failure(armature, bone_names):
-    """Inside the block, write poses and keys on ``armature``'s bones ``bone_names``; when
-    the block raises, the pose bones, those bones' keys and the armature's action are put
-    back as they were (see the module doc), and the error goes on."""
-    snapshot = AnimationSnapshot(armature, bone_names)
+def animation_kept_on_failure(armature, bone_names, scene=None):
+    """Inside the block, write poses and keys on ``armature``'s bones ``bone_names`` (posed
+    in ``scene``, None: the context's); when the block raises, the pose bones, those bones'
+    keys and the armature's action are put back as they were (see the module doc), and the
+    error goes on. A restore that fails in turn (the armature deleted meanwhile) is a
+    warning: the block's own error is the one raised."""
+    snapshot = AnimationSnapshot(armature, bone_names, scene)
+    name = armature.name
     try:
         yield snapshot
     except BaseException:
-        snapshot.restore()
+        try:
+            snapshot.restore()
+        except Exception as exc:  # noqa: BLE001 - the block's error is the one to report
+            warnings.warn(f"Gesture3D could not put the pose and keys of '{name}' back "
+                          f"after an error: {type(exc).__name__}: {exc}", RuntimeWarning)
         raise

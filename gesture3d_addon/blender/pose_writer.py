@@ -88,11 +88,17 @@ def pose_fcurves(armature) -> list:
     return [fc for owner in channel_owners(armature) for fc in owner.fcurves]
 
 
+def bone_path_prefixes(bone_names) -> tuple[str, ...]:
+    """The data-path prefixes of the pose bones ``bone_names`` (``pose.bones["name"]``, the
+    name escaped as Blender escapes it: a ``"`` or ``\\`` in a bone name)."""
+    return tuple(f'pose.bones["{bpy.utils.escape_identifier(name)}"]' for name in bone_names)
+
+
 def require_keyable(armature, bone_names) -> None:
     """An input error, before anything is written, when a channel the writer keys on one of
     ``bone_names`` is locked or baked to samples: ``keyframe_insert`` would skip it (Blender
     only prints a line) and the frame would keep its old value."""
-    prefixes = tuple(f'pose.bones["{name}"]' for name in bone_names)
+    prefixes = bone_path_prefixes(bone_names)
     for fc in pose_fcurves(armature):
         if not fc.data_path.startswith(prefixes):
             continue

@@ -107,7 +107,7 @@ class CharacterSession:
         else:
             writer, keyed = write_pose, keyed_bones(self.skeleton)
         # a write that fails halfway leaves the pose and the keys as they were, not half keyed
-        with animation_kept_on_failure(self.armature, keyed):
+        with animation_kept_on_failure(self.armature, keyed, scene):
             writer(self.armature, self.skeleton, result, frame=frame, keyframe=keyframe, scene=scene)
             if keyframe and frame is not None:
                 # the pose the keys give (an F-curve modifier, an NLA strip or a driver on a
