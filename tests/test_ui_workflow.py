@@ -879,15 +879,17 @@ def test_storyboard_starts_each_fit_from_the_pose_before(knight, monkeypatch, fo
 def test_svg_storyboard_at_auto_scale_finds_one_scale(knight, tmp_path, monkeypatch, sequence):
     """An SVG storyboard at Auto Scale with the default method, One Sequence on: a timer
     step probes each drawing, then each is posed at the median scale, but one probed more
-    than 10% off finds its own; the progress counts both phases and the report gives the
-    scale. Off: no probes, each drawing at Auto Scale on its own. (The probe and the solve
-    are stand-ins: the scales passed are what is tested.)"""
+    than 10% off finds its own from its probe (not probed again); the progress counts both
+    phases and the report gives the scale. Off: no probes, each drawing at Auto Scale on its
+    own. (The probe and the solve are stand-ins: the scales and probes passed are what is
+    tested.)"""
     from conftest import stand_in_probes_and_solves
     from gesture3d_addon.core.pipeline import DEFAULT_METHOD
     _write_svgs(tmp_path, ["a.svg", "b.svg", "c.svg"])
     s = bpy.context.scene.gesture3d
     s.source, s.svg_folder, s.auto_scale, s.method, s.sequence = "SVG", str(tmp_path), True, DEFAULT_METHOD, sequence
-    scales = stand_in_probes_and_solves(monkeypatch, [0.0200, 0.0300, 0.0210], 0.02, 0.02)
+    given = []
+    scales = stand_in_probes_and_solves(monkeypatch, [0.0200, 0.0300, 0.0210], 0.02, 0.02, given)
     job = StoryboardJob(bpy.context, s)
     assert job.steps == (6 if sequence else 3)
     while job.step():
@@ -896,11 +898,12 @@ def test_svg_storyboard_at_auto_scale_finds_one_scale(knight, tmp_path, monkeypa
     level, msg = job.summary()
     if sequence:
         assert scales == [0.021, "auto", 0.021]          # the median of 0.020, 0.030, 0.021
+        assert given == [None, (0.02, 0.03, 0.25), None]
         assert ("scale 0.021 found by Auto Scale for the drawings, now in Scale (1 drawn at another "
                 "size found their own)") in msg, msg
         assert s.scale == pytest.approx(0.021)
     else:
-        assert scales == ["auto"] * 3 and "found by Auto Scale" not in msg
+        assert scales == ["auto"] * 3 and given == [None] * 3 and "found by Auto Scale" not in msg
 
 
 def test_svg_storyboard_probes_each_drawing_where_the_rig_stands_at_its_frame(knight, tmp_path, monkeypatch):

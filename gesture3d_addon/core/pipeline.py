@@ -398,7 +398,7 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
             # bone's delta with its parent's transposed thousands of times, and a hand's drifts
             # from a rotation (|D Dᵀ − I| 2e-3 on the demo drawing, a keyed pose 0.1% of the
             # hand off the solve, a bone 0.2% longer), which keyed rotations cannot follow
-            deltas = orthonormalize(project_pose(skeleton, fitted.deltas, limits))
+            deltas = project_pose(skeleton, orthonormalize(fitted.deltas), limits)
             root_t = fitted.root_translation
             joints_2d = project_to_drawing(joint_positions(skeleton, graph, deltas, root_t), s, (0.0, 0.0))
             energy["fit"] = float(fitted.energy)
