@@ -227,13 +227,26 @@ def _to_blender(m) -> Matrix:
     return Matrix([[float(x) for x in row] for row in m])
 
 
-def keyed_controls(armature, skeleton) -> list[str]:
+def posing_controls(armature, skeleton) -> dict:
+    """``{ORG bone index: FK control name}`` for the posing ORG bones of ``skeleton`` that
+    have a control (:func:`control_for_org`), parents first; a control two ORG bones share
+    goes to the first (the writer then lets the deeper one win)."""
+    controls = {}
+    for b in range(skeleton.n_bones):
+        if skeleton.posing[b]:
+            c = control_for_org(armature, skeleton.bone_names[b])
+            if c is not None and c not in controls.values():
+                controls[b] = c
+    return controls
+
+
+def keyed_controls(armature, skeleton, controls: dict | None = None) -> list[str]:
     """The pose bones :func:`write_pose_rigify` sets and keys: the IK/FK switches, the body
-    control and the FK control of every posing ORG bone of ``skeleton``."""
+    control and the FK control of every posing ORG bone of ``skeleton`` (``controls``: its
+    :func:`posing_controls`, found here when None)."""
+    controls = posing_controls(armature, skeleton) if controls is None else controls
     keyed = [pb.name for pb in ik_fk_switches(armature)] + [n for n in BODY_CONTROLS if n in armature.pose.bones]
-    keyed += [c for c in (control_for_org(armature, skeleton.bone_names[b])
-                          for b in range(skeleton.n_bones) if skeleton.posing[b]) if c is not None]
-    return keyed
+    return keyed + [c for c in controls.values() if c not in keyed]
 
 
 def write_pose_rigify(armature, skeleton, result, frame: int | None = None, keyframe: bool = True,
@@ -252,8 +265,9 @@ def write_pose_rigify(armature, skeleton, result, frame: int | None = None, keyf
     view_layer = view_layer_of(scene, armature)
     evaluate_at_frame(scene, frame, armature)
     key_frame = int(frame) if (keyframe and frame is not None) else None
+    controls = posing_controls(armature, skeleton)
     if key_frame is not None:   # every channel keyed below, before the first key is made
-        require_keyable(armature, keyed_controls(armature, skeleton))
+        require_keyable(armature, keyed_controls(armature, skeleton, controls))
     set_fk(armature, key_frame)
     view_layer.update()
     pose_bones = armature.pose.bones
@@ -267,12 +281,6 @@ def write_pose_rigify(armature, skeleton, result, frame: int | None = None, keyf
     heads_arm = (heads_view - m[:3, 3]) @ np.linalg.inv(lin).T
 
     posing = [b for b in range(skeleton.n_bones) if skeleton.posing[b]]
-    controls, claimed = {}, set()
-    for b in posing:
-        c = control_for_org(armature, skeleton.bone_names[b])
-        if c is not None and c not in claimed:
-            controls[b] = c
-            claimed.add(c)
     # Controls in the rig's own hierarchy order: a control moves only its subtree, so turning
     # parents first leaves every ORG bone whose control is independent exactly on target
     # (Rigify's hips chain is reversed: spine_fk.001 is the parent of spine_fk).
