@@ -1,27 +1,20 @@
-"""Grease Pencil v3 drawings read into the drawing frame (Front view and cameras)."""
+"""Grease Pencil drawings (v3, and Blender 4.2's legacy GP) read into the drawing frame
+(Front view and cameras)."""
 import math
 
 import numpy as np
 import pytest
 
 from gesture3d_addon.core.errors import Gesture3DInputError
+from gp_helpers import LEGACY_GP, add_strokes, new_gp_object, set_layer_translation
 
 
 def make_gp(strokes_by_frame, name="Sketch"):
-    """A GP v3 object with one layer; ``strokes_by_frame``: {frame: [(N, 3) world points]}."""
-    import bpy
-    gp = bpy.data.grease_pencils.new(name)
-    ob = bpy.data.objects.new(name, gp)
-    bpy.context.scene.collection.objects.link(ob)
-    layer = gp.layers.new("Lines")
+    """A GP object with one layer; ``strokes_by_frame``: {frame: [(N, 3) world points]}."""
+    ob = new_gp_object(name)
+    layer = ob.data.layers.new("Lines")
     for f, strokes in strokes_by_frame.items():
-        drawing = layer.frames.new(f).drawing
-        if not strokes:
-            continue  # add_strokes([]) crashes Blender 5.0
-        drawing.add_strokes([len(s) for s in strokes])
-        for stroke, pts in zip(drawing.strokes, strokes):
-            for p, q in zip(stroke.points, pts):
-                p.position = tuple(q)
+        add_strokes(layer.frames.new(f), strokes)
     return ob
 
 
@@ -65,7 +58,7 @@ def test_layer_transform_and_layer_parent_place_the_strokes(clean_scene):
     ob = make_gp({1: [pts]})
     ob.location = (0.0, 0.0, 2.0)
     layer = ob.data.layers[0]
-    layer.translation = (0.5, 0.0, 0.25)
+    set_layer_translation(layer, (0.5, 0.0, 0.25))
     bpy.context.view_layer.update()
     d = drawing_from_grease_pencil(ob)
     assert np.allclose(d.strokes[0], [[0.5, -2.25], [1.5, -2.25]])  # as Blender converts it to a mesh
@@ -118,3 +111,57 @@ def test_empty_layer_and_wrong_object_are_input_errors(clean_scene):
     bpy.ops.mesh.primitive_cube_add()
     with pytest.raises(Gesture3DInputError, match="Grease Pencil object"):
         drawing_from_grease_pencil(bpy.context.object)
+
+
+@pytest.mark.skipif(not LEGACY_GP, reason="legacy Grease Pencil is Blender 4.2's (make test-4.2)")
+def test_legacy_layer_transform_and_parent_match_blender_4_2(clean_scene):
+    """Blender 4.2's legacy GP: a rotated, scaled object; a layer with its own location,
+    rotation and scale; the layer parented to an empty, then to a posed bone. The strokes
+    read are where Blender 4.2 puts them: its evaluated strokes (the active frame's, moved
+    into object space by the layer's parent and transform) in world space."""
+    import bpy
+    from gesture3d_addon.blender.grease_pencil import _layer_to_world, _stroke_points
+    pts = np.array([[0.0, 0.0, 0.0], [1.0, 0.2, 0.5], [0.3, -0.4, 1.0]])
+    ob = make_gp({1: [pts]})
+    layer = ob.data.layers[0]
+    ob.location, ob.rotation_euler, ob.scale = (0.3, -1.0, 2.0), (0.3, 0.5, -0.2), (1.2, 1.0, 0.8)
+    layer.location, layer.rotation, layer.scale = (0.5, 0.1, 0.25), (0.1, -0.4, 0.7), (1.0, 1.5, 1.0)
+
+    def blender_world():
+        bpy.context.view_layer.update()
+        ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        return np.array([tuple(ev.matrix_world @ p.co) for p in ev.data.layers[0].frames[0].strokes[0].points])
+
+    def read_world():
+        bpy.context.view_layer.update()             # the objects' world matrices
+        mw = _layer_to_world(ob, layer)
+        return _stroke_points(layer.frames[0])[0] @ mw[:3, :3].T + mw[:3, 3]
+
+    moved = []
+    np.testing.assert_allclose(read_world(), blender_world(), atol=1e-5)
+    moved.append(blender_world())
+    empty = bpy.data.objects.new("Handle", None)
+    bpy.context.scene.collection.objects.link(empty)
+    empty.location, empty.rotation_euler = (3.0, 0.0, 0.0), (0.2, 0.0, 0.4)
+    bpy.context.view_layer.update()
+    layer.parent = empty
+    empty.location, empty.rotation_euler = (3.0, 1.0, 1.0), (0.5, 0.3, 0.1)
+    np.testing.assert_allclose(read_world(), blender_world(), atol=1e-5)
+    moved.append(blender_world())
+    arm = bpy.data.objects.new("Arm", bpy.data.armatures.new("Arm"))
+    bpy.context.scene.collection.objects.link(arm)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    eb = arm.data.edit_bones.new("b")
+    eb.head, eb.tail = (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    arm.location = (1.0, 2.0, 0.0)
+    bpy.context.view_layer.update()
+    layer.parent, layer.parent_type, layer.parent_bone = arm, "BONE", "b"
+    bpy.context.view_layer.update()
+    arm.pose.bones["b"].location = (0.2, 0.5, 0.1)
+    arm.pose.bones["b"].rotation_quaternion = (0.9, 0.2, 0.3, 0.1)
+    np.testing.assert_allclose(read_world(), blender_world(), atol=1e-5)
+    moved.append(blender_world())
+    # each step moved the strokes (the comparisons are not of an unmoved drawing)
+    assert min(np.abs(a - b).max() for a, b in zip(moved, moved[1:])) > 0.1

@@ -6,6 +6,7 @@ import bpy
 import pytest
 
 from gesture3d_addon.ui import MODULES, panels, properties, state
+from gp_helpers import new_gp_data
 
 
 pytestmark = pytest.mark.usefixtures("registered_addon")
@@ -74,7 +75,7 @@ def test_panels_draw_for_both_sources(scene):
     s.source = "SVG"
     log = draw_all(bpy.context)
     assert ("prop", "svg_path") in log and ("prop", "svg_folder") in log and ("prop", "frame_step") in log
-    gp = bpy.data.objects.new("GP", bpy.data.grease_pencils.new("GP"))
+    gp = bpy.data.objects.new("GP", new_gp_data("GP"))
     scene.collection.objects.link(gp)
     s.source, s.grease_pencil = "GREASE_PENCIL", gp
     assert ("prop", "layer") in draw_all(bpy.context)

@@ -17,6 +17,7 @@ from gesture3d_addon.blender.session import CharacterSession
 from gesture3d_addon.core.kinematics import forward_kinematics, local_pose
 from gesture3d_addon.core.rotations import axis_angle_to_matrix
 from gesture3d_addon.ui import overlay, state
+from gp_helpers import GP_OBJECT_TYPE, GP_PAINT_MODE, add_strokes as add_gp_strokes, new_gp_data
 from gesture3d_addon.ui.operators import GESTURE3D_OT_pose_from_drawing
 from gesture3d_addon.ui.storyboard import GESTURE3D_OT_pose_all_frames, StoryboardJob
 
@@ -52,25 +53,23 @@ def figure_strokes(lo, hi, lean=0.0):
     ]
 
 
-def add_strokes(gp_drawing, strokes):
-    gp_drawing.add_strokes([len(s) for s in strokes])
-    for stroke, pts in zip(gp_drawing.strokes, strokes):
-        for p, (x, z) in zip(stroke.points, pts):
-            p.position = (x, 0.0, z)
+def add_strokes(gp_frame, strokes):
+    """Strokes of (x, z) points on the frame's y = 0 plane."""
+    add_gp_strokes(gp_frame, [[(x, 0.0, z) for x, z in s] for s in strokes])
 
 
 def make_gp(arm, frames=(1, 5, 9), empty_frames=()):
     """A Grease Pencil object with one layer and a stick figure on each of ``frames``."""
     from gesture3d_addon.ui.operators import world_bounds
     lo, hi = world_bounds(arm)
-    data = bpy.data.grease_pencils.new("Storyboard")
+    data = new_gp_data("Storyboard")
     obj = bpy.data.objects.new("Storyboard", data)
     bpy.context.scene.collection.objects.link(obj)
     layer = data.layers.new("Poses")
     for i, f in enumerate(frames):
         fr = layer.frames.new(f)
         if f not in empty_frames:
-            add_strokes(fr.drawing, figure_strokes(lo, hi, lean=0.1 * i))
+            add_strokes(fr, figure_strokes(lo, hi, lean=0.1 * i))
     s = bpy.context.scene.gesture3d
     s.source = "GREASE_PENCIL"
     s.grease_pencil = obj
@@ -124,9 +123,9 @@ def test_draw_here_front_view_makes_drawing_in_front(knight):
     assert bpy.ops.gesture3d.draw_here() == {"FINISHED"}
     s = bpy.context.scene.gesture3d
     gp = s.grease_pencil
-    assert gp is not None and gp.type == "GREASEPENCIL" and s.source == "GREASE_PENCIL"
+    assert gp is not None and gp.type == GP_OBJECT_TYPE and s.source == "GREASE_PENCIL"
     assert bpy.context.view_layer.objects.active == gp
-    assert bpy.context.mode == "PAINT_GREASE_PENCIL"
+    assert bpy.context.mode == GP_PAINT_MODE
     lo, _ = world_bounds(knight)
     assert gp.matrix_world.translation.y < lo[1]  # in front of the character (viewer at -Y)
     assert np.allclose(np.array(gp.matrix_world.to_3x3()), np.eye(3), atol=1e-6)
@@ -151,7 +150,7 @@ def test_draw_here_faces_the_camera_and_poses_from_it(knight):
     assert np.allclose(away, cam_forward, atol=1e-6)
     assert bpy.context.scene.tool_settings.gpencil_sculpt.lock_axis == "VIEW"
     # Strokes drawn on the plane (local XZ) pose the character through the camera.
-    add_strokes(gp.data.layers[0].frames[0].drawing, [[(0, -0.9), (0, 0.9)], [(-0.5, 0.5), (0.5, 0.5)]])
+    add_strokes(gp.data.layers[0].frames[0], [[(0, -0.9), (0, 0.9)], [(-0.5, 0.5), (0.5, 0.5)]])
     assert bpy.ops.gesture3d.pose_from_drawing() == {"FINISHED"}
     assert key_frames(knight, "hips") == {1}
 
@@ -527,7 +526,7 @@ def test_storyboard_bad_frame_is_reported_others_posed(knight):
 
 def test_storyboard_without_keyframes_cancels(knight):
     s = bpy.context.scene.gesture3d
-    data = bpy.data.grease_pencils.new("Empty")
+    data = new_gp_data("Empty")
     obj = bpy.data.objects.new("Empty", data)
     bpy.context.scene.collection.objects.link(obj)
     data.layers.new("Poses")

@@ -67,8 +67,14 @@ def _stroke_points(frame):
     return out
 
 
+def gp_layer_name(layer) -> str:
+    """A layer's name: ``name`` in GP v3, ``info`` in Blender 4.2's legacy GP."""
+    name = getattr(layer, "name", None)
+    return layer.info if name is None else name
+
+
 def grease_pencil_layers(gp_object) -> list[str]:
-    return [layer.name for layer in gp_object.data.layers]
+    return [gp_layer_name(layer) for layer in gp_object.data.layers]
 
 
 def grease_pencil_keyframes(gp_object, layer_name: str | None = None) -> list[int]:
@@ -77,16 +83,17 @@ def grease_pencil_keyframes(gp_object, layer_name: str | None = None) -> list[in
     return sorted({int(f.frame_number) for f in layer.frames})
 
 
-def _find_layer(gp_object, layer_name):
+def _find_layer(gp_object, name):
     layers = gp_object.data.layers
     if not len(layers):
         raise Gesture3DInputError(f"Grease Pencil object '{gp_object.name}' has no layers: draw the pose on a layer first.")
-    if layer_name:
+    if name:
         for layer in layers:
-            if layer.name == layer_name:
+            if gp_layer_name(layer) == name:
                 return layer
         raise Gesture3DInputError(
-            f"Grease Pencil object '{gp_object.name}' has no layer '{layer_name}': pick one of {', '.join(l.name for l in layers)}.")
+            f"Grease Pencil object '{gp_object.name}' has no layer '{name}': pick one of "
+            f"{', '.join(grease_pencil_layers(gp_object))}.")
     return layers.active or layers[0]
 
 
@@ -95,20 +102,38 @@ def _matrix(m) -> np.ndarray:
 
 
 def _layer_to_world(gp_object, layer) -> np.ndarray:
-    """(4, 4) world matrix of a layer's stroke positions, as Blender draws them: GP v3 layers
-    have their own transform and may be parented to an object or bone (``Layer::to_world_space``:
-    parent world · parent inverse · layer, else object world · layer); legacy GP: the object's."""
+    """(4, 4) world matrix of a layer's stroke positions, as Blender draws them.
+
+    GP v3 layers have their own transform and may be parented to an object or bone
+    (``Layer::to_world_space``: parent world · parent inverse · layer, else object world ·
+    layer). Blender 4.2's legacy layers too, composed the other way round
+    (``BKE_gpencil_update_layer_transforms`` moves the points into the object's space, then
+    applies the layer's location, rotation and scale): object world · layer · object world⁻¹
+    · parent world · parent inverse, else object world · layer."""
     local = getattr(layer, "matrix_local", None)
-    if local is None:
-        return _matrix(gp_object.matrix_world)
     parent = getattr(layer, "parent", None)
-    if parent is None:
-        return _matrix(gp_object.matrix_world) @ _matrix(local)
-    world = _matrix(parent.matrix_world)
-    bone = getattr(layer, "parent_bone", "")
-    if parent.type == "ARMATURE" and bone and bone in parent.pose.bones:
-        world = world @ _matrix(parent.pose.bones[bone].matrix)
-    return world @ _matrix(layer.matrix_parent_inverse) @ _matrix(local)
+    parent_world = None
+    if parent is not None:
+        parent_world = _matrix(parent.matrix_world)
+        bone = getattr(layer, "parent_bone", "")
+        if parent.type == "ARMATURE" and bone and bone in parent.pose.bones and \
+                getattr(layer, "parent_type", "BONE") == "BONE":
+            parent_world = parent_world @ _matrix(parent.pose.bones[bone].matrix)
+    obj_world = _matrix(gp_object.matrix_world)
+    if local is not None:                       # GP v3
+        if parent_world is None:
+            return obj_world @ _matrix(local)
+        return parent_world @ _matrix(layer.matrix_parent_inverse) @ _matrix(local)
+    if not hasattr(layer, "matrix_inverse"):    # no layer transform: the object's
+        return obj_world
+    # legacy: the layer's own transform from its properties (its matrix_layer is refreshed
+    # only when the depsgraph is evaluated): location · rotation (Euler XYZ) · scale
+    from mathutils import Euler, Matrix, Vector
+    layer_m = _matrix(Matrix.LocRotScale(Vector(layer.location), Euler(layer.rotation, "XYZ"),
+                                         Vector(layer.scale)))
+    if parent_world is None:
+        return obj_world @ layer_m
+    return obj_world @ layer_m @ np.linalg.inv(obj_world) @ parent_world @ _matrix(layer.matrix_inverse)
 
 
 def drawing_from_grease_pencil(gp_object, layer_name=None, frame_number=None, camera=None,
@@ -125,12 +150,12 @@ def drawing_from_grease_pencil(gp_object, layer_name=None, frame_number=None, ca
     frame = _layer_frame(layer, frame_number)
     if frame is None:
         raise Gesture3DInputError(
-            f"Layer '{layer.name}' of '{gp_object.name}' has no drawing at this frame: draw on it or choose another frame.")
+            f"Layer '{gp_layer_name(layer)}' of '{gp_object.name}' has no drawing at this frame: draw on it or choose another frame.")
     mw = _layer_to_world(gp_object, layer)
     strokes = [p @ mw[:3, :3].T + mw[:3, 3] for p in _stroke_points(frame)]
     if not strokes:
         raise Gesture3DInputError(
-            f"Layer '{layer.name}' of '{gp_object.name}' has no strokes at frame {frame.frame_number}: draw the pose first.")
+            f"Layer '{gp_layer_name(layer)}' of '{gp_object.name}' has no strokes at frame {frame.frame_number}: draw the pose first.")
     v = view_from_world(camera)
     if camera is not None and camera.data.type == "PERSP" and depth_point is not None:
         cam = np.array(camera.matrix_world.translation[:])
@@ -143,4 +168,4 @@ def drawing_from_grease_pencil(gp_object, layer_name=None, frame_number=None, ca
         strokes = proj
     view_pts = [p @ v.T for p in strokes]
     return Drawing([np.column_stack([q[:, 0], -q[:, 2]]) for q in view_pts],
-                   source=f"{gp_object.name}/{layer.name}@{frame.frame_number}")
+                   source=f"{gp_object.name}/{gp_layer_name(layer)}@{frame.frame_number}")
