@@ -100,8 +100,16 @@ def test_mirror_copy_fit_brings_a_wrong_limb_to_its_mirrored_partner(knight_rig)
     # 0.41 H -> 0.024 H here (the two arms' turns differ by 5 deg, the refit takes the drawn one)
     assert left_error(start, t) > 0.3 and left_error(run.d, run.t) < 0.04, \
         (left_error(start, t), left_error(run.d, run.t))
-    # at the true pose there is nothing to gain
-    assert F._mirror_copy_fit(prob, truth, t, prob.energy_at(truth, t), pairs, energy, opts) is None
+    # at the true pose there is nothing to gain: no copy is taken, or (the truth is not
+    # exactly the energy's minimum: numpy 1.24 / scipy 1.15, Blender 4.2's, end 0.015% lower)
+    # one that leaves both arms where they are
+    e_truth = prob.energy_at(truth, t)
+    at_truth = F._mirror_copy_fit(prob, truth, t, e_truth, pairs, energy, opts)
+    right = bones_below(sk, "upperarm.r")
+    assert at_truth is None or (
+        at_truth.eval_energy() > (1 - 1e-3) * e_truth
+        and left_error(at_truth.d, at_truth.t) < 1e-3
+        and bones_error(sk, right, at_truth.d, at_truth.t, truth, t, scale * H) < 1e-3)
 
 
 def test_cross_grafts_take_the_limb_another_list_got_right(knight_rig):

@@ -331,7 +331,8 @@ def test_a_first_write_that_fails_leaves_no_action(knight, monkeypatch):
 def test_a_failed_write_removes_the_channel_bag_it_made_in_a_shared_action(knight, monkeypatch):
     """The rig given a slot of an action another object is keyed in: the write's first keys
     make the rig's channel bag in the action's strip; a failed write removes it and leaves
-    the other object's bag alone."""
+    the other object's bag alone. Blender 4.2's actions have no slots: the two objects then
+    share the action's F-curves, and a failed write removes the ones it made."""
     import bpy
     from conftest import keyframe_state
     from gesture3d_addon.blender import pose_writer
@@ -342,11 +343,17 @@ def test_a_failed_write_removes_the_channel_bag_it_made_in_a_shared_action(knigh
     bpy.context.scene.collection.objects.link(other)
     other.pose.bones["spine"].keyframe_insert("rotation_quaternion", frame=1)
     action = other.animation_data.action
-    slot = action.slots.new(id_type="OBJECT", name=arm.name)
     arm.animation_data_create()
-    arm.animation_data.action, arm.animation_data.action_slot = action, slot
+    if hasattr(action, "slots"):
+        slot = action.slots.new(id_type="OBJECT", name=arm.name)
+        arm.animation_data.action, arm.animation_data.action_slot = action, slot
+    else:
+        arm.animation_data.action = action
     before, others = keyframe_state(arm), keyframe_state(other)
-    assert before["bags"] == [(action.layers[0].name, 1)]
+    if hasattr(action, "slots"):
+        assert before["bags"] == [(action.layers[0].name, 1)]
+    else:
+        assert len(before["curves"]) == 4         # the other object's spine keys, shared
     fail_after(monkeypatch, pose_writer, "set_rotation", 4, [])
     deltas, t = random_pose(session.skeleton, seed=25, max_angle=0.5)
     with pytest.raises(RuntimeError, match="halfway"):
