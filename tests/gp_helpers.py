@@ -12,7 +12,8 @@ GP_PAINT_MODE = "PAINT_GPENCIL" if LEGACY_GP else "PAINT_GREASE_PENCIL"
 
 def new_gp_data(name):
     """Empty Grease Pencil data of the kind this Blender draws with."""
-    return (getattr(bpy.data, "grease_pencils_v3", None) or bpy.data.grease_pencils).new(name)
+    coll = getattr(bpy.data, "grease_pencils_v3", None)    # 4.3-4.5 (empty: falsy)
+    return (bpy.data.grease_pencils if coll is None else coll).new(name)
 
 
 def new_gp_object(name):

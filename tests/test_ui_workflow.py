@@ -118,6 +118,29 @@ class FakeOperator(types.SimpleNamespace):
 
 # ---------------------------------------------------------------- Draw Here
 
+def test_draw_here_makes_v3_data_where_blender_has_both_kinds():
+    """Blender 4.3-4.5 have both collections: ``grease_pencils_v3`` (the kind objects take)
+    and the legacy ``grease_pencils``. Draw Here's data comes from the v3 one even while it
+    is empty (an empty collection is falsy: ``v3 or legacy`` made legacy data, and
+    ``objects.new`` refused it)."""
+    from gesture3d_addon.ui.operators import new_grease_pencil_data
+
+    class Collection(list):
+        def __init__(self, kind):
+            super().__init__()
+            self.kind = kind
+
+        def new(self, name):
+            self.append(name)
+            return self.kind, name
+
+    both = types.SimpleNamespace(grease_pencils_v3=Collection("v3"), grease_pencils=Collection("legacy"))
+    assert new_grease_pencil_data("Gesture Drawing", both) == ("v3", "Gesture Drawing")
+    assert both.grease_pencils == []
+    only = types.SimpleNamespace(grease_pencils=Collection("v3 in 5.x, legacy in 4.2"))
+    assert new_grease_pencil_data("Gesture Drawing", only)[0] == "v3 in 5.x, legacy in 4.2"
+
+
 def test_draw_here_front_view_makes_drawing_in_front(knight):
     from gesture3d_addon.ui.operators import world_bounds
     assert bpy.ops.gesture3d.draw_here() == {"FINISHED"}

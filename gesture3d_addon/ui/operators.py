@@ -210,11 +210,15 @@ class GESTURE3D_OT_cycle_solution(bpy.types.Operator):
         return {"FINISHED"}
 
 
-def new_grease_pencil_data(name):
-    """Empty Grease Pencil data: v3 (``grease_pencils`` in 5.x, ``grease_pencils_v3`` in 4.3/4.4)
-    or legacy (4.2)."""
-    coll = getattr(bpy.data, "grease_pencils_v3", None) or bpy.data.grease_pencils
-    return coll.new(name)
+def new_grease_pencil_data(name, blend_data=None):
+    """Empty Grease Pencil data in ``blend_data`` (None: ``bpy.data``): v3
+    (``grease_pencils`` in 5.x, ``grease_pencils_v3`` in 4.3-4.5) or legacy (4.2). Not
+    ``grease_pencils_v3 or grease_pencils``: an empty collection is falsy, and 4.3-4.5's
+    ``grease_pencils`` makes legacy data that no object takes there ("ID type
+    'GREASEPENCIL' is not valid for an object")."""
+    blend_data = bpy.data if blend_data is None else blend_data
+    coll = getattr(blend_data, "grease_pencils_v3", None)
+    return (blend_data.grease_pencils if coll is None else coll).new(name)
 
 
 def stroke_material(name="Gesture Stroke"):
