@@ -8,8 +8,8 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, P
 from . import state
 
 GP_TYPES = {"GREASEPENCIL", "GPENCIL"}
-# Blender 5.0 warns about "//" paths unless a path property opts in (unknown before 5.0).
-_PATH_OPTIONS = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (5, 0, 0) else set()
+# Blender 4.5+ warns about "//" paths unless a path property opts in (unknown before 4.5).
+_PATH_OPTIONS = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
 
 
 def _is_armature(self, obj):
