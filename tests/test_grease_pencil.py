@@ -18,6 +18,19 @@ def make_gp(strokes_by_frame, name="Sketch"):
     return ob
 
 
+def one_bone_armature():
+    """An armature object 'Arm' with one bone 'b' from the origin up +Z (1 unit)."""
+    import bpy
+    arm = bpy.data.objects.new("Arm", bpy.data.armatures.new("Arm"))
+    bpy.context.scene.collection.objects.link(arm)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    eb = arm.data.edit_bones.new("b")
+    eb.head, eb.tail = (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return arm
+
+
 def test_front_view_maps_x_and_z(clean_scene):
     from gesture3d_addon.blender.grease_pencil import drawing_from_grease_pencil, grease_pencil_keyframes
     pts = np.array([[0.0, 0.0, 0.0], [1.0, 0.3, 2.0], [2.0, -0.2, 1.0]])
@@ -71,13 +84,7 @@ def test_layer_transform_and_layer_parent_place_the_strokes(clean_scene):
     bpy.context.view_layer.update()
     d = drawing_from_grease_pencil(ob)
     assert np.allclose(d.strokes[0], [[0.5, -1.25], [1.5, -1.25]])
-    arm = bpy.data.objects.new("Arm", bpy.data.armatures.new("Arm"))
-    bpy.context.scene.collection.objects.link(arm)
-    bpy.context.view_layer.objects.active = arm
-    bpy.ops.object.mode_set(mode="EDIT")
-    eb = arm.data.edit_bones.new("b")
-    eb.head, eb.tail = (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
-    bpy.ops.object.mode_set(mode="OBJECT")
+    arm = one_bone_armature()
     layer.parent, layer.parent_bone = arm, "b"
     bpy.context.view_layer.update()
     at_rest = drawing_from_grease_pencil(ob).strokes[0]
@@ -148,13 +155,7 @@ def test_legacy_layer_transform_and_parent_match_blender_4_2(clean_scene):
     empty.location, empty.rotation_euler = (3.0, 1.0, 1.0), (0.5, 0.3, 0.1)
     np.testing.assert_allclose(read_world(), blender_world(), atol=1e-5)
     moved.append(blender_world())
-    arm = bpy.data.objects.new("Arm", bpy.data.armatures.new("Arm"))
-    bpy.context.scene.collection.objects.link(arm)
-    bpy.context.view_layer.objects.active = arm
-    bpy.ops.object.mode_set(mode="EDIT")
-    eb = arm.data.edit_bones.new("b")
-    eb.head, eb.tail = (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
-    bpy.ops.object.mode_set(mode="OBJECT")
+    arm = one_bone_armature()
     arm.location = (1.0, 2.0, 0.0)
     bpy.context.view_layer.update()
     layer.parent, layer.parent_type, layer.parent_bone = arm, "BONE", "b"
