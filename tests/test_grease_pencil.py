@@ -123,7 +123,8 @@ def test_empty_layer_and_wrong_object_are_input_errors(clean_scene):
 @pytest.mark.skipif(not LEGACY_GP, reason="legacy Grease Pencil is Blender 4.2's (make test-4.2)")
 def test_legacy_layer_transform_and_parent_match_blender_4_2(clean_scene):
     """Blender 4.2's legacy GP: a rotated, scaled object; a layer with its own location,
-    rotation and scale; the layer parented to an empty, then to a posed bone. The strokes
+    rotation and scale; the layer parented to an empty, then to a posed bone, then to a bone
+    that is not there. The strokes
     read are where Blender 4.2 puts them: its evaluated strokes (the active frame's, moved
     into object space by the layer's parent and transform) in world space."""
     import bpy
@@ -135,6 +136,7 @@ def test_legacy_layer_transform_and_parent_match_blender_4_2(clean_scene):
     layer.location, layer.rotation, layer.scale = (0.5, 0.1, 0.25), (0.1, -0.4, 0.7), (1.0, 1.5, 1.0)
 
     def blender_world():
+        ob.data.update_tag()                        # re-evaluated (4.2 misses some changes)
         bpy.context.view_layer.update()
         ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
         return np.array([tuple(ev.matrix_world @ p.co) for p in ev.data.layers[0].frames[0].strokes[0].points])
@@ -164,5 +166,22 @@ def test_legacy_layer_transform_and_parent_match_blender_4_2(clean_scene):
     arm.pose.bones["b"].rotation_quaternion = (0.9, 0.2, 0.3, 0.1)
     np.testing.assert_allclose(read_world(), blender_world(), atol=1e-5)
     moved.append(blender_world())
+    # a Bone parent without a bone to follow: Blender takes no parent transform (the parent
+    # inverse and the layer's own still apply), whether no bone is picked, the parent is
+    # not an armature (its parent_type then reads ''), or the bone is gone
+    layer.parent_bone = ""
+    arm.location = (2.0, 0.0, 1.0)
+    np.testing.assert_allclose(read_world(), blender_world(), atol=1e-5)
+    moved.append(blender_world())
+    layer.parent_bone = "b"
+    layer.parent = empty
+    np.testing.assert_allclose(read_world(), blender_world(), atol=1e-5)
+    layer.parent, layer.parent_type, layer.parent_bone = arm, "BONE", "b"
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    arm.data.edit_bones.remove(arm.data.edit_bones["b"])
+    bpy.ops.object.mode_set(mode="OBJECT")
+    arm.location = (-1.0, 0.5, 0.0)
+    np.testing.assert_allclose(read_world(), blender_world(), atol=1e-5)
     # each step moved the strokes (the comparisons are not of an unmoved drawing)
     assert min(np.abs(a - b).max() for a, b in zip(moved, moved[1:])) > 0.1

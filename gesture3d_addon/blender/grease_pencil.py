@@ -101,28 +101,35 @@ def _matrix(m) -> np.ndarray:
     return np.array([list(r) for r in m], dtype=np.float64)
 
 
+def _posed_bone_world(parent, bone: str):
+    """(4, 4) world matrix of ``parent``'s posed bone ``bone``, or None when ``parent`` is
+    not an armature with that bone."""
+    if parent.type != "ARMATURE" or not bone or bone not in parent.pose.bones:
+        return None
+    return _matrix(parent.matrix_world) @ _matrix(parent.pose.bones[bone].matrix)
+
+
 def _layer_to_world(gp_object, layer) -> np.ndarray:
     """(4, 4) world matrix of a layer's stroke positions, as Blender draws them.
 
     GP v3 layers have their own transform and may be parented to an object or bone
-    (``Layer::to_world_space``: parent world · parent inverse · layer, else object world ·
-    layer). Blender 4.2's legacy layers too, composed the other way round
-    (``BKE_gpencil_update_layer_transforms`` moves the points into the object's space, then
-    applies the layer's location, rotation and scale): object world · layer · object world⁻¹
-    · parent world · parent inverse, else object world · layer."""
-    local = getattr(layer, "matrix_local", None)
+    (``Layer::to_world_space``: parent world (its bone's, when it has that bone) · parent
+    inverse · layer, else object world · layer). Blender 4.2's legacy layers are composed
+    the other way round (``BKE_gpencil_update_layer_transforms`` moves the points into the
+    object's space by the parent, then applies the layer's location, rotation and scale):
+    object world · layer · object world⁻¹ · parent world · parent inverse, where the parent
+    world is the parent object's (type Object or Armature), its bone's (type Bone), or —
+    a Bone parent without that bone, or with no bone — none: object world · layer · parent
+    inverse; unparented, object world · layer."""
     parent = getattr(layer, "parent", None)
-    parent_world = None
-    if parent is not None:
-        parent_world = _matrix(parent.matrix_world)
-        bone = getattr(layer, "parent_bone", "")
-        if parent.type == "ARMATURE" and bone and bone in parent.pose.bones and \
-                getattr(layer, "parent_type", "BONE") == "BONE":
-            parent_world = parent_world @ _matrix(parent.pose.bones[bone].matrix)
     obj_world = _matrix(gp_object.matrix_world)
+    local = getattr(layer, "matrix_local", None)
     if local is not None:                       # GP v3
-        if parent_world is None:
+        if parent is None:
             return obj_world @ _matrix(local)
+        parent_world = _posed_bone_world(parent, getattr(layer, "parent_bone", ""))
+        if parent_world is None:
+            parent_world = _matrix(parent.matrix_world)
         return parent_world @ _matrix(layer.matrix_parent_inverse) @ _matrix(local)
     if not hasattr(layer, "matrix_inverse"):    # no layer transform: the object's
         return obj_world
@@ -131,9 +138,14 @@ def _layer_to_world(gp_object, layer) -> np.ndarray:
     from mathutils import Euler, Matrix, Vector
     layer_m = _matrix(Matrix.LocRotScale(Vector(layer.location), Euler(layer.rotation, "XYZ"),
                                          Vector(layer.scale)))
-    if parent_world is None:
+    if parent is None:
         return obj_world @ layer_m
-    return obj_world @ layer_m @ np.linalg.inv(obj_world) @ parent_world @ _matrix(layer.matrix_inverse)
+    if layer.parent_type in {"OBJECT", "ARMATURE"}:
+        to_object = np.linalg.inv(obj_world) @ _matrix(parent.matrix_world)
+    else:                                       # Bone (reads '' on a parent that is no armature)
+        bone_world = _posed_bone_world(parent, layer.parent_bone)
+        to_object = np.eye(4) if bone_world is None else np.linalg.inv(obj_world) @ bone_world
+    return obj_world @ layer_m @ to_object @ _matrix(layer.matrix_inverse)
 
 
 def drawing_from_grease_pencil(gp_object, layer_name=None, frame_number=None, camera=None,
