@@ -1,4 +1,5 @@
-# Gesture3D — the two set-up commands are `make demo` and `make test`; each bootstraps .venv.
+# Gesture3D — the two set-up commands are `make demo` and `make test`; each bootstraps .venv
+# (make test also .venv-blender42).
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -6,12 +7,18 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test test-5.0 test-4.2 extension benchmark benchmark-holdout benchmark-fresh benchmark-auto-scale bench-cases clean
 
-$(STAMP): requirements.txt
+# a venv made from its requirements file: the target is <venv>/.installed, the file the
+# first prerequisite
+define install_venv
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "Python 3.11 is needed (set PYTHON=/path/to/python3.11)"; exit 2; }
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -r requirements.txt
-	touch $(STAMP)
+	test -x $(@D)/bin/python || $(PYTHON) -m venv $(@D)
+	$(@D)/bin/python -m pip install --quiet --upgrade pip
+	$(@D)/bin/python -m pip install --quiet -r $<
+	touch $@
+endef
+
+$(STAMP): requirements.txt
+	$(install_venv)
 
 demo: $(STAMP)
 	$(PY) scripts/demo.py
@@ -33,11 +40,7 @@ ONLY_50 := --ignore=tests/test_benchmark_generate.py --ignore=tests/test_benchma
 	--ignore=tests/test_requirements.py --deselect=tests/test_matching_search.py::test_debug_images
 
 $(STAMP42): requirements-blender42.txt
-	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "Python 3.11 is needed (set PYTHON=/path/to/python3.11)"; exit 2; }
-	test -x $(PY42) || $(PYTHON) -m venv $(VENV42)
-	$(PY42) -m pip install --quiet --upgrade pip
-	$(PY42) -m pip install --quiet -r requirements-blender42.txt
-	touch $(STAMP42)
+	$(install_venv)
 
 test-4.2: $(STAMP42)
 	$(PY42) -m pytest -q -n 2 tests $(ONLY_50)
