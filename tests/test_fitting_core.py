@@ -113,6 +113,29 @@ def test_sample_jacobian_matches_finite_differences(knight_skeleton):
     assert np.abs(fd - an).max() < 1e-3 * np.abs(fd).max()
 
 
+def test_lm_steps_keep_the_deltas_rotations_and_the_bone_lengths(knight_skeleton):
+    """Issue 5's "bone lengths kept exactly by construction" through a fit's many LM steps:
+    every step's deltas stay rotations. (A step composes a child's delta with its parent's
+    transpose; unrepaired, the rounding grew step by step to 0.3 of |δᵀδ − I| after 500
+    random steps, and to 3e-3 in a benchmark drawing's fit.)"""
+    from gesture3d_addon.core.fitting import fit as F
+    from gesture3d_addon.core.kinematics import forward_kinematics
+    sk, g = knight_skeleton
+    scale = 0.005
+    d = np.tile(np.eye(3), (sk.n_bones, 1, 1))
+    t = np.zeros(3)
+    pb = F._Problem(sk, build_skin_model(sk), render_contour_drawing(sk, d, t, scale), scale,
+                    FitOptions())
+    rng = np.random.default_rng(0)
+    rest_lengths = np.linalg.norm(sk.rest_tails - sk.rest_heads, axis=1)
+    for _ in range(500):
+        d, t = pb.apply(d, t, rng.normal(0, 0.05, pb.n_params))
+    assert np.abs(np.einsum("bji,bjk->bik", d, d) - np.eye(3)).max() < 1e-12
+    assert np.abs(np.linalg.det(d) - 1).max() < 1e-12
+    heads, tails = forward_kinematics(sk, d, t)
+    assert np.abs(np.linalg.norm(tails - heads, axis=1) - rest_lengths).max() < 1e-12 * rest_lengths.max()
+
+
 def test_kept_evaluations_and_energies_equal_new_ones(knight_skeleton):
     """The problem's memos (an LM step's accepted pose evaluated again with its Jacobian,
     energy checks of poses seen before) return exactly what a new evaluation gives."""

@@ -33,7 +33,7 @@ from scipy.spatial.transform import Rotation
 
 from ..drawing import resample_drawing
 from ..kinematics import joint_positions, propagate_deltas
-from ..rotations import axis_angle_to_matrix, perpendicular
+from ..rotations import axis_angle_to_matrix, orthonormalize, perpendicular
 from .mesh import (SkinModel, build_skin_model, contour_edges, contour_samples, facing,
                    occluding_triangles, project, skin, slot_transforms)
 from .hinges import (folded_hinges, hinge_flips, hinge_pairs, hinge_violation, straightened_stubs,
@@ -528,6 +528,13 @@ class _Problem:
 
     # -- updates ---------------------------------------------------------------------
     def apply(self, deltas, t, delta):
+        """``(deltas (B, 3, 3), t (3,))`` moved by the LM step ``delta (3P + 2,)``: each
+        posing bone turned by its rotation vector on top of its parent's new delta (the
+        local rotations kept), the root translated. The posing bones' new deltas are made
+        rotations again (nearest, polar): the composition takes a parent's transpose for its
+        inverse, so without it the rounding error of one step is carried into the next one's
+        children, and a fit's thousands of steps let it grow (3e-3 of ``|δᵀδ − I|``, bones
+        0.1% stretched, on a benchmark drawing; after 500 random steps no rotation is left)."""
         pb, ps, P = self.m.posing_bones, self.m.parent_slot, self.P
         rv = delta[:3 * P].reshape(P, 3)
         E = axis_angle_to_matrix(rv)
@@ -539,6 +546,7 @@ class _Problem:
             else:
                 pbk = pb[ps[k]]
                 new[b] = E[k] @ new[pbk] @ deltas[pbk].T @ deltas[b]
+        new[pb] = orthonormalize(new[pb])
         new = propagate_deltas(self.sk, new)
         t2 = np.asarray(t, float).copy()
         t2[0] += delta[3 * P] * self.s * self.H
