@@ -394,10 +394,10 @@ def solve_pose(skeleton: Skeleton, drawing: Drawing, scale=None, method: str = D
                 starts.append(pose_start(skeleton, graph, drawing, s, start_pose))
             fitted = fit_pose_to_drawing(skeleton, graph, drawing, s, starts,
                                          restarts=fit_restarts, ahead=ahead)
-            # the rig's locks and limits; and rotations to the last digit: the fit composes a
-            # bone's delta with its parent's transposed thousands of times, and a hand's drifts
-            # from a rotation (|D Dᵀ − I| 2e-3 on the demo drawing, a keyed pose 0.1% of the
-            # hand off the solve, a bone 0.2% longer), which keyed rotations cannot follow
+            # the rig's locks and limits; and rotations to the last digit (each of the fit's
+            # steps makes its deltas rotations again, fit._Problem.apply: before it did, a
+            # hand's delta had drifted to |D Dᵀ − I| 2e-3 on the demo drawing, a bone 0.2%
+            # longer, which keyed rotations cannot follow)
             deltas = project_pose(skeleton, orthonormalize(fitted.deltas), limits)
             root_t = fitted.root_translation
             joints_2d = project_to_drawing(joint_positions(skeleton, graph, deltas, root_t), s, (0.0, 0.0))
