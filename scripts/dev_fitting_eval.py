@@ -851,7 +851,9 @@ held out clean 0.893 20.1/6.8 0.838 12, committed 0.901 19.6/6.7 0.858 12):
       3.9 s, the Jacobian 3.1 s, skinning 2.3 s. cKDTree variants (unbalanced, non-compact
       nodes, leaf size 32) on 1500 model and 900 drawing samples: build 0.3-0.6 ms, query
       0.9-1.4 ms; the best (unbalanced) saves 0.14 ms of an evaluation's ~10: the 2 s bar
-      is not in the KD-tree eitherMeasured 2026-12-21, session 22 (clean 31; baseline turn_moves=1 of session 21: 0.929
+      is not in the KD-tree either
+
+Measured 2026-12-21, session 22 (clean 31; baseline turn_moves=1 of session 21: 0.929
 17.8/9.0 0.873 20; two runs side by side, so the times are not comparable to it):
 
     the fit from the truth (--starts truth) against the default fit, energies: barbarian_
@@ -1030,6 +1032,50 @@ Measured 2026-12-21, session 24 (baselines: session 23's runs at 0fbdc71, clean 
       knight_spawn_ground_f005 at 0.47 (PCK 0.10); with the generator's new size check
       both became the first full-size frames (15, 10), as did the held-out
       mage_spawn_ground (8 -> 10), and both sets were run again (README)
+
+Measured 2026-12-25, session 30 (the fit's deltas kept rotations, 52075a8; baseline ecd5921):
+
+    the drift: _Problem.apply composed E @ new[parent] @ deltas[parent].T @ deltas[b], a
+      parent's transpose taken for its inverse, so each step's rounding was carried into
+      the next: |dT d - I| reached 3e-3 at the end of knight_throw_f020's fit (det off by
+      9e-4, bones ~0.1% stretched), 0.3 after 500 random 0.05-rad steps, 1.0 after 1000.
+      apply now ends with orthonormalize(new[pb]); no evaluation of a whole solve sees
+      more than 1e-13. Cost 30 us an apply (apply 166 us, an evaluation 3.55 ms: ~0.3%).
+      tests/test_fitting_core.py::test_lm_steps_keep_the_deltas_rotations_and_the_bone_
+      lengths fails without it (0.297) and passes with it
+    same-hour A/B, the 6 knight clean drawings, ecd5921 against 52075a8: 5 of 6 to the
+      digit, 5 successes either way, per-drawing time ratio 0.962
+    make benchmark at 52075a8 (1088 s): 81 of 93 drawings to the digit as before, 44
+      successes either way; clean row unchanged (0.930 9.3 deg 0.887, 22 of 31, solve
+      median 8.87 s, p90 12.4); all 93: PCK 0.869 -> 0.864, angle median 12.5 -> 12.6,
+      depth 0.843 -> 0.844, solve median 8.89 -> 8.87 s, per-drawing time ratio 0.997;
+      10 drawings moved by under 1.3 deg; two failing perturbed drawings took other paths
+      (barbarian_pickup_f019_occluded PCK 0.90 -> 0.62, fox_run_f006_noisy 0.96 -> 0.82)
+
+Measured 2026-12-25, session 31 (the reports re-run at a3986fc, a slower hour: the paper's
+method, unchanged, took 1.6-1.7x its stored times in the held-out reports):
+
+    make benchmark-holdout (905 s): 41 of 54 to the digit, successes 27 -> 28
+      (barbarian_use_item_f025_proportions gained, 40.2 -> 16.2 deg); clean 14 of 18 as
+      before, PCK 0.935 -> 0.938, angle median 6.1 -> 5.9, depth 0.904 -> 0.914; solve
+      median 7.51 -> 11.0 s (the hour: a same-hour A/B on its 3 knight clean drawings,
+      ecd5921 and a3986fc alternating twice, gives a per-drawing time ratio of 0.92, every
+      pose the same to the digit except knight_idle_b 5.53 -> 5.59 deg)
+    make benchmark-fresh (989 s): 48 of 63 to the digit, 38 successes either way; clean 17
+      of 21, PCK 0.912, depth 0.845 as before, angle median 7.5 -> 7.7; solve median
+      8.68 -> 11.6 s
+    make benchmark-auto-scale (clean drawings at --scale auto; stored run at 79b2468, eight
+      core commits before ecd5921): benchmark 14 -> 12 of 31 (15 of 31 to the digit; PCK
+      0.883 -> 0.871), held out 14 -> 14 of 18 (13 to the digit), fresh 16 -> 15 of 21 (10
+      to the digit). ecd5921 re-run in the same hour on the 32 drawings that changed
+      against the stored run: 14, 13 and 16 (it differs from the stored run on 27, but in
+      success only on held-out mage_hit_b_f012). So the drift fix at auto: benchmark 14 ->
+      12 (barbarian_spawn_air_f019 12.5 -> 21.5 deg, mage_pickup_f006 3.8 -> 24.5 lost),
+      held out 13 -> 14 (mage_hit_b_f012 24.7 -> 19.6 gained), fresh 16 -> 15
+      (knight_spawn_ground_f010 20.0 -> 23.7 lost): other paths at the scales found, as at
+      a given scale, where it kept 22, 14 and 17 clean and 44, 27 -> 28, 38 of all. Kept:
+      a keyed pose must be made of rotations, and the count moves by about 2 of 31 between
+      equivalent runs
 """
 
 import argparse
