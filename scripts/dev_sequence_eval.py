@@ -34,6 +34,17 @@ barbarian_use_item 8, knight_pickup 8, cesiumman_anim_0 6). Those runs shared th
 four ways; knight_throw's 8 alone on the machine (another job's reviews running): each
 drawing's own ``auto`` 95 s in all (median 10.5 s a drawing), one scale 83 s (the 8
 probes 25 s, the 8 solves 57 s).
+
+Session 31 (2026-12-25), after the fit's steps were made to keep rotations (52075a8),
+three runs side by side on the 2 cores (times not compared): ``--modes previous`` with the
+current solver (a3986fc) 33 of 40 (PCK@0.05 97.0%, mean angle 11.8; knight_throw 6,
+mage_interact 7, barbarian_use_item 8, knight_pickup 6, cesiumman_anim_0 6), with the
+solver just before it (ecd5921, a worktree run on the same cases with ``--no-generate
+--cases-dir``) 35 (98.0%, 10.1; knight_throw 8): 17 drawings to the digit; lost
+knight_throw f022 (10.8 -> 40.9 deg) and f026 (10.1 -> 20.1), knight_pickup f018 (5.1 ->
+25.5), gained knight_pickup f006 (27.4 -> 14.3). ``--no-generate --scale-auto --modes
+shared`` with the current solver: 35 of 40 (98.5%, 11.2; knight_throw 7, mage_interact 5,
+barbarian_use_item 8, knight_pickup 8, cesiumman_anim_0 7).
 """
 from __future__ import annotations
 
