@@ -11,9 +11,9 @@ GP_PAINT_MODE = "PAINT_GPENCIL" if LEGACY_GP else "PAINT_GREASE_PENCIL"
 
 
 def new_gp_data(name):
-    """Empty Grease Pencil data of the kind this Blender draws with."""
-    coll = getattr(bpy.data, "grease_pencils_v3", None)    # 4.3-4.5 (empty: falsy)
-    return (bpy.data.grease_pencils if coll is None else coll).new(name)
+    """Empty Grease Pencil data of the kind this Blender draws with (Draw Here's own)."""
+    from gesture3d_addon.ui.operators import new_grease_pencil_data
+    return new_grease_pencil_data(name)
 
 
 def new_gp_object(name):
