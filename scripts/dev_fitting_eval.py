@@ -1076,6 +1076,24 @@ method, unchanged, took 1.6-1.7x its stored times in the held-out reports):
       a given scale, where it kept 22, 14 and 17 clean and 44, 27 -> 28, 38 of all. Kept:
       a keyed pose must be made of rotations, and the count moves by about 2 of 31 between
       equivalent runs
+
+Measured 2026-12-25, session 32 (the speed bar against the success bar: the fit cut down
+at e497961, the clean 31, one run after the other, nothing else running; the benchmark's
+fit is the first row, to the digit as in `make benchmark`; the fit's time alone, the
+matcher's ~0.9 s and the 3D solve's ~0.2 s come on top; rows F and G without the restart
+run on one core):
+
+    options (--opt)                                       PCK   angle mean/median depth success  fit median / p90
+    A the benchmark's fit                                 0.929 16.9/9.3   0.887  22 of 31       9.24 / 12.61 s
+    B last_move_rounds=1                                  0.920 18.1/9.7   0.884  19             8.00 / 10.17 s
+    C B + hop_rounds=1                                    0.924 18.7/9.4   0.890  18             7.54 / 9.37 s
+    D C + coverage_moves=0, mirror_copies=0, turn_moves=0 0.852 23.9/12.0  0.857  16             6.06 / 6.91 s
+    E D + search='replace', keep_starts=1                 0.838 26.1/15.8  0.813   9             3.75 / 5.04 s
+    F E without the restart (--restart '')                0.824 27.7/16.2  0.835   6             3.78 / 4.43 s
+    G F from one bind yaw (--yaws=0)                      0.716 37.7/27.2  0.766   6             2.31 / 3.06 s
+    no variant measured reaches 2 s for the whole solve; the fastest (G, ~3.4 s with the
+      matcher) passes 19% of the clean drawings where the bar asks 70%; every move cut
+      loses successes (B: the last moves' rounds alone are 3 of 31 for 1.2 s)
 """
 
 import argparse
