@@ -42,8 +42,14 @@ ONLY_50 := --ignore=tests/test_benchmark_generate.py --ignore=tests/test_benchma
 $(STAMP42): requirements-blender42.txt
 	$(install_venv)
 
+# Blender 4.2 as a module sometimes segfaults where 5.0.1 does not (once in three full
+# runs, inside its own glTF importer after a factory reset; README): a test whose worker
+# crashed runs once more on a new worker. A failed assertion is not run again, and a test
+# that crashes twice fails.
+RERUN_CRASHED := --reruns 1 --only-rerun "worker '.*' crashed while running"
+
 test-4.2: $(STAMP42)
-	$(PY42) -m pytest -q -n 2 tests $(ONLY_50)
+	$(PY42) -m pytest -q -n 2 tests $(ONLY_50) $(RERUN_CRASHED)
 
 extension: $(STAMP)
 	$(PY) scripts/build_extension.py
